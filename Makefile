@@ -1,0 +1,36 @@
+# Two commands set everything up on a fresh machine: `make demo` and `make test`.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+# torch==2.13.0 first: it is a CPU wheel available offline; a bare `torch` would pull a CUDA build.
+TORCH := torch==2.13.0
+SEGPROMP_DATA ?= $(abspath ../shared/data)
+export SEGPROMP_DATA
+
+.PHONY: demo test bench clean
+
+$(VENV)/.base: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q $(TORCH)
+	$(PY) -m pip install -q -e ".[deep,plot,data]"
+	touch $@
+
+$(VENV)/.test: $(VENV)/.base
+	$(PY) -m pip install -q -e ".[deep,plot,data,test]"
+	touch $@
+
+$(VENV)/.bench: $(VENV)/.base
+	$(PY) -m pip install -q -e ".[deep,plot,data,bench]"
+	touch $@
+
+demo: $(VENV)/.base
+	$(VENV)/bin/segpromp demo --out results/demo
+
+test: $(VENV)/.test
+	$(PY) -m pytest
+
+bench: $(VENV)/.bench
+	$(PY) benchmarks/run_all.py --out results/bench
+
+clean:
+	rm -rf $(VENV) results

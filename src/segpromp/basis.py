@@ -1,0 +1,98 @@
+"""Gaussian basis functions on phase, and the paper's exact Algorithm 1 basis."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ._validation import check_finite_array, check_int, check_phase, check_real
+from .exceptions import ValidationError
+
+__all__ = ["GaussianBasis", "paper_basis"]
+
+
+def paper_basis(t: Any, n_basis: int = 10) -> np.ndarray:
+    """The paper's Algorithm 1 basis matrix, exactly.
+
+    Column ``k`` is ``scipy.stats.multivariate_normal.pdf(t, mean=c_k, cov=width)`` with
+    centres ``c = linspace(min t, max t, n_basis)`` and ``width = (max t - min t) / n_basis``
+    (the width is used as the variance, as in the paper). The columns are not normalised.
+
+    Parameters
+    ----------
+    t : array-like of shape (T,)
+        Time stamps (need not be sorted).
+    n_basis : int
+        Number of basis functions.
+
+    Returns
+    -------
+    ndarray of shape (T, n_basis)
+    """
+    n_basis = check_int(n_basis, "n_basis", minimum=1)
+    times = check_finite_array(t, "t", ndim=1)
+    if times.size < 2 or times.max() == times.min():
+        raise ValidationError(f"t must span a non-empty interval, got {times.size} value(s) from {times.min() if times.size else None}")
+    span = times.max() - times.min()
+    centers = np.linspace(times.min(), times.max(), n_basis)
+    width = span / n_basis
+    diff = times[:, None] - centers[None, :]
+    return np.exp(-0.5 * diff**2 / width) / np.sqrt(2.0 * np.pi * width)
+
+
+class GaussianBasis:
+    """Gaussian basis functions on phase ``z ∈ [0, 1]``.
+
+    ``b_k(z) = exp(-(z - c_k)² / (2 h²))`` with centres ``c_k`` evenly spaced over
+    ``[0, 1]`` and standard deviation ``h``. When ``normalized`` (the default, as in
+    Paraschos et al. 2013) each row is divided by its sum, ``φ_k(z) = b_k(z) / Σ_j b_j(z)``,
+    so the basis is a partition of unity and edges are not under-weighted.
+
+    Parameters
+    ----------
+    n_basis : int
+        Number of basis functions ``K``.
+    width : float, optional
+        Standard deviation ``h`` in phase units. Default ``1 / n_basis``: the span of
+        the phase divided by the number of bases, as in the paper.
+    normalized : bool
+        Normalise each row to sum to one.
+    """
+
+    def __init__(self, n_basis: int = 20, width: float | None = None, normalized: bool = True) -> None:
+        self.n_basis = check_int(n_basis, "n_basis", minimum=1)
+        self.width = 1.0 / self.n_basis if width is None else check_real(width, "width", minimum=0.0, strict=True)
+        self.normalized = bool(normalized)
+        self.centers = np.linspace(0.0, 1.0, self.n_basis) if self.n_basis > 1 else np.array([0.5])
+
+    def __repr__(self) -> str:
+        return f"GaussianBasis(n_basis={self.n_basis}, width={self.width!r}, normalized={self.normalized})"
+
+    def _unnormalized(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        diff = z[:, None] - self.centers[None, :]
+        # Shifting the exponent by its row maximum leaves the normalised basis unchanged
+        # and keeps it finite for very narrow widths.
+        exponent = -0.5 * (diff / self.width) ** 2
+        if self.normalized:
+            exponent = exponent - exponent.max(axis=1, keepdims=True)
+        return np.exp(exponent), diff
+
+    def __call__(self, z: Any) -> np.ndarray:
+        """Evaluate the basis at phases ``z`` (array or int number of steps); returns ``(T, K)``."""
+        phases = check_phase(z)
+        values, _ = self._unnormalized(phases)
+        if self.normalized:
+            values /= values.sum(axis=1, keepdims=True)
+        return values
+
+    def derivative(self, z: Any) -> np.ndarray:
+        """Derivative of the basis with respect to the phase, ``dφ/dz``; returns ``(T, K)``."""
+        phases = check_phase(z)
+        values, diff = self._unnormalized(phases)
+        d_values = -diff / self.width**2 * values
+        if not self.normalized:
+            return d_values
+        total = values.sum(axis=1, keepdims=True)
+        d_total = d_values.sum(axis=1, keepdims=True)
+        return d_values / total - values * d_total / total**2

@@ -1,0 +1,18 @@
+"""Datasets: the paper's synthetic generator (with ground truth) and loaders for real recordings."""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from .synthetic import GroundTruth, paper_trajectory
+
+_REAL = {"data_dir", "load_grating", "load_tssb", "load_epfl3d", "load_gaitmap", "load_lasa", "lasa_shapes"}
+
+__all__ = ["GroundTruth", "paper_trajectory", *sorted(_REAL)]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _REAL:
+        return getattr(importlib.import_module("segpromp.datasets.real"), name)
+    raise AttributeError(f"module 'segpromp.datasets' has no attribute {name!r}")
