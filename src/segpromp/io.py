@@ -1,0 +1,178 @@
+"""Files: trajectories as CSV or NPZ, and versioned model files.
+
+Model files are ``.npz`` archives of plain numeric arrays plus a JSON header (a format
+name, a version, the model class and its hyperparameters). They are always read with
+``allow_pickle=False``: loading a file never executes code.
+
+Trajectory CSV files have a header row, an optional first column ``t`` and one column
+per dimension. Trajectory NPZ files hold an array ``y`` of shape ``(T, D)`` and
+optionally ``t`` of shape ``(T,)``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._validation import check_times, check_trajectory
+from .exceptions import DataFileError, ModelFileError, ValidationError
+
+__all__ = ["Trajectory", "read_trajectory", "write_trajectory", "save_model", "load_model", "MODEL_FORMAT", "MODEL_VERSION"]
+
+MODEL_FORMAT = "segpromp-model"
+MODEL_VERSION = 1
+_HEADER_KEY = "__segpromp_header__"
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A recording read from a file: values ``y`` ``(T, D)``, times ``t`` ``(T,)`` or None, column names."""
+
+    y: np.ndarray
+    t: np.ndarray | None
+    columns: list[str]
+
+
+def save_model(path: str | Path, model_class: str, params: dict[str, Any], arrays: dict[str, np.ndarray]) -> Path:
+    """Write a model file: ``arrays`` (numeric) and a JSON header with ``model_class`` and ``params``."""
+    path = Path(path)
+    header = {"format": MODEL_FORMAT, "version": MODEL_VERSION, "class": model_class, "params": params}
+    payload = {name: np.asarray(value) for name, value in arrays.items()}
+    for name, value in payload.items():
+        if value.dtype.kind not in "biuf":
+            raise ValidationError(f"model array {name!r} must be numeric, got dtype {value.dtype}")
+    payload[_HEADER_KEY] = np.array(json.dumps(header))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "wb") as handle:
+        np.savez(handle, **payload)
+    return path
+
+
+def load_model(path: str | Path, model_class: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Read a model file written by :func:`save_model`; returns ``(params, arrays)``.
+
+    Raises
+    ------
+    ModelFileError
+        If the file is missing, not an ``.npz`` archive, holds pickled data, lacks the
+        segpromp header, has an unknown format version, or holds another model class.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ModelFileError(f"model file {str(path)!r} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            if not hasattr(archive, "files"):
+                raise ModelFileError(f"{str(path)!r} is not a segpromp model file (not an .npz archive)")
+            if _HEADER_KEY not in archive.files:
+                raise ModelFileError(f"{str(path)!r} is not a segpromp model file (no segpromp header)")
+            header = json.loads(str(archive[_HEADER_KEY]))
+            arrays = {name: archive[name] for name in archive.files if name != _HEADER_KEY}
+    except ModelFileError:
+        raise
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, json.JSONDecodeError, KeyError) as exc:
+        raise ModelFileError(f"{str(path)!r} is not a readable segpromp model file: {exc}") from exc
+    if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT:
+        raise ModelFileError(f"{str(path)!r} is not a segpromp model file (header format {header!r:.60})")
+    if header.get("version") != MODEL_VERSION:
+        raise ModelFileError(
+            f"{str(path)!r} has model format version {header.get('version')!r}; this segpromp reads version {MODEL_VERSION}"
+        )
+    if header.get("class") != model_class:
+        raise ModelFileError(f"{str(path)!r} holds a {header.get('class')!r} model, expected {model_class!r}")
+    return dict(header.get("params", {})), arrays
+
+
+def read_trajectory(path: str | Path) -> Trajectory:
+    """Read a trajectory from a ``.csv`` or ``.npz`` file.
+
+    A CSV file needs a header row; a first column named ``t`` (or ``time``) is taken as the
+    times. Ragged rows, non-numeric or missing cells and empty files raise
+    :class:`~segpromp.exceptions.DataFileError` naming the file and the line.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(f"trajectory file {str(path)!r} does not exist")
+    if path.suffix.lower() == ".npz":
+        return _read_npz(path)
+    return _read_csv(path)
+
+
+def _read_npz(path: Path) -> Trajectory:
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            if "y" not in archive.files:
+                raise DataFileError(f"{str(path)!r} must hold an array named 'y', found {archive.files}")
+            y = archive["y"]
+            t = archive["t"] if "t" in archive.files else None
+    except DataFileError:
+        raise
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise DataFileError(f"{str(path)!r} is not a readable .npz trajectory file: {exc}") from exc
+    try:
+        values = check_trajectory(y, name=f"{path.name}: y")
+        times = None if t is None else check_times(t, values.shape[0], name=f"{path.name}: t")
+    except ValidationError as exc:
+        raise DataFileError(str(exc)) from exc
+    return Trajectory(values, times, [f"y{d}" for d in range(values.shape[1])])
+
+
+def _read_csv(path: Path) -> Trajectory:
+    with open(path, newline="") as handle:
+        rows = [row for row in csv.reader(handle) if any(cell.strip() for cell in row)]
+    if not rows:
+        raise DataFileError(f"{str(path)!r} is empty: expected a header row and at least two data rows")
+    header = [cell.strip() for cell in rows[0]]
+    if len(rows) < 3:
+        raise DataFileError(f"{str(path)!r} has {len(rows) - 1} data row(s): a trajectory needs at least two")
+    data = np.empty((len(rows) - 1, len(header)))
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise DataFileError(f"{str(path)!r} line {line}: expected {len(header)} columns, got {len(row)}")
+        for column, cell in enumerate(row):
+            text = cell.strip()
+            if not text:
+                raise DataFileError(f"{str(path)!r} line {line}: missing value in column {header[column]!r}")
+            try:
+                data[line - 2, column] = float(text)
+            except ValueError:
+                raise DataFileError(
+                    f"{str(path)!r} line {line}: non-numeric value {text!r} in column {header[column]!r}"
+                ) from None
+    if not np.all(np.isfinite(data)):
+        raise DataFileError(f"{str(path)!r} contains NaN or infinite values")
+    has_time = header[0].lower() in ("t", "time") and len(header) > 1
+    try:
+        times = check_times(data[:, 0], data.shape[0], name=f"{path.name}: column t") if has_time else None
+    except ValidationError as exc:
+        raise DataFileError(str(exc)) from exc
+    values = data[:, 1:] if has_time else data
+    return Trajectory(values, times, header[1:] if has_time else header)
+
+
+def write_trajectory(
+    path: str | Path, y: Any, t: Any = None, columns: list[str] | None = None, precision: int = 10
+) -> Path:
+    """Write a ``(T, D)`` (or ``(T,)``) trajectory, with optional times, as ``.csv`` or ``.npz``."""
+    path = Path(path)
+    values = check_trajectory(y, "y")
+    times = None if t is None else check_times(t, values.shape[0])
+    names = columns if columns is not None else [f"y{d}" for d in range(values.shape[1])]
+    if len(names) != values.shape[1]:
+        raise ValidationError(f"columns must name {values.shape[1]} dimension(s), got {len(names)}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() == ".npz":
+        arrays = {"y": values} if times is None else {"y": values, "t": times}
+        with open(path, "wb") as handle:
+            np.savez(handle, **arrays)
+        return path
+    table = values if times is None else np.column_stack([times, values])
+    header = ",".join(names if times is None else ["t", *names])
+    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt=f"%.{precision}g")
+    return path

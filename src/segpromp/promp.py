@@ -1,0 +1,474 @@
+"""Probabilistic Movement Primitives (Paraschos et al. 2013) with the paper's model ``τ = Φw + ε`` (eq. 4).
+
+Each dimension ``d`` of a trajectory is ``y_d(z) = φ(z)ᵀ w_d + ε_d`` on the phase
+``z ∈ [0, 1]`` with ``K`` Gaussian basis functions ``φ``, and the stacked weights
+``w = [w_0; w_1; ...; w_{D-1}]`` (dimension-major, ``D·K`` values) follow a full Gaussian
+``N(μ_w, Σ_w)``, so that couplings between time steps and between dimensions are kept and
+every prediction carries its uncertainty.
+
+All computations work per dimension block on the ``(T, K)`` basis matrix shared by the
+dimensions; no ``(T·D) x (T·D)`` matrix and no block-diagonal basis is ever built, and the
+cost is linear in the number of demonstrations and of time steps.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+from scipy import linalg
+from sklearn.base import BaseEstimator, clone
+from sklearn.utils.validation import check_is_fitted
+
+from . import io
+from ._validation import (
+    Demonstrations,
+    check_demonstrations,
+    check_dims,
+    check_finite_array,
+    check_int,
+    check_phase,
+    check_random_state,
+    check_real,
+    check_variance,
+)
+from .basis import GaussianBasis
+from .exceptions import ModelFileError, ValidationError
+
+__all__ = ["ProMP"]
+
+# Demonstrations are processed in chunks of about this many values to bound temporary memory.
+_CHUNK_VALUES = 2_000_000
+
+
+def _psd_sqrt(cov: np.ndarray) -> np.ndarray:
+    """A square root ``S`` with ``S Sᵀ = cov`` that also works for singular covariances."""
+    eigval, eigvec = np.linalg.eigh(cov)
+    return eigvec * np.sqrt(np.clip(eigval, 0.0, None))
+
+
+def _cho_factor_jittered(matrix: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Cholesky factor of a symmetric PSD matrix, adding the smallest jitter that makes it succeed."""
+    scale = max(float(np.mean(np.diag(matrix))), np.finfo(float).tiny)
+    jitter = 0.0
+    for _ in range(12):
+        try:
+            return linalg.cho_factor(matrix + jitter * np.eye(matrix.shape[0]), lower=True)
+        except linalg.LinAlgError:
+            jitter = scale * 1e-12 if jitter == 0.0 else jitter * 100.0
+    raise ValidationError("the observation covariance is not positive definite even after regularisation")
+
+
+class ProMP(BaseEstimator):
+    """Probabilistic Movement Primitive with a full Gaussian weight distribution.
+
+    Parameters
+    ----------
+    n_basis : int
+        Number of Gaussian basis functions ``K`` per dimension.
+    width : float, optional
+        Standard deviation of each basis function in phase units (default ``1 / n_basis``).
+    normalized : bool
+        Use normalised basis functions (a partition of unity), as in Paraschos et al. 2013.
+    reg : float
+        Ridge regularisation of the per-demonstration least-squares fit (the regularised
+        Moore-Penrose pseudoinverse), relative to the mean diagonal of ``ΦᵀΦ`` so it does
+        not depend on the number of time steps: ``w = (ΦᵀΦ + λI)⁻¹ Φᵀ y`` with
+        ``λ = reg · tr(ΦᵀΦ) / K``.
+    prior_strength : float
+        Weight ``ν₀`` (in pseudo-demonstrations) of the prior covariance in the shrinkage
+        estimate of the weight covariance (see Notes). 0 gives the plain maximum-likelihood
+        covariance, which is singular for fewer demonstrations than weights.
+    prior_scale : float
+        Prior variance of each weight as a fraction of the variance of the demonstrations'
+        values in that dimension.
+
+    Attributes
+    ----------
+    basis_ : GaussianBasis
+        The basis functions.
+    n_dims_ : int
+        Number of dimensions ``D``.
+    n_demos_ : int
+        Number of demonstrations the model was learned from.
+    weights_ : ndarray of shape (N, D*K)
+        Least-squares weights of each demonstration, dimension-major (only after ``fit``).
+    weight_mean_ : ndarray of shape (D*K,)
+        Mean ``μ_w`` of the weight distribution.
+    weight_cov_ : ndarray of shape (D*K, D*K)
+        Covariance ``Σ_w`` of the weight distribution (symmetric positive definite after ``fit``).
+    noise_var_ : ndarray of shape (D,)
+        Variance of the observation noise ``ε`` per dimension (residual variance of the fits).
+
+    Notes
+    -----
+    The weight covariance is the posterior-mean form of a conjugate shrinkage estimate,
+
+        ``Σ_w = (Σ_i (w_i - μ_w)(w_i - μ_w)ᵀ + ν₀ Σ₀) / (N + ν₀)``,
+
+    with the prior ``Σ₀ = prior_scale · diag(s²_0 I_K, ..., s²_{D-1} I_K)``, where ``s²_d`` is the
+    variance of all demonstrated values of dimension ``d``. It is positive definite for any
+    ``N ≥ 1`` (a single demonstration gives ``ν₀ Σ₀ / (1 + ν₀)``) and tends to the sample
+    covariance as ``N`` grows.
+
+    The observation noise is ``σ²_d = RSS_d / max(Σ_i T_i - N K, 1)``, floored at a tiny
+    positive value so that likelihoods stay finite for noise-free data.
+    """
+
+    def __init__(
+        self,
+        n_basis: int = 20,
+        width: float | None = None,
+        normalized: bool = True,
+        reg: float = 1e-6,
+        prior_strength: float = 1.0,
+        prior_scale: float = 0.01,
+    ) -> None:
+        self.n_basis = n_basis
+        self.width = width
+        self.normalized = normalized
+        self.reg = reg
+        self.prior_strength = prior_strength
+        self.prior_scale = prior_scale
+
+    # ------------------------------------------------------------------ fitting
+    def _make_basis(self) -> GaussianBasis:
+        if not isinstance(self.normalized, (bool, np.bool_)):
+            raise ValidationError(f"normalized must be True or False, got {self.normalized!r}")
+        return GaussianBasis(check_int(self.n_basis, "n_basis", minimum=1), self.width, self.normalized)
+
+    def _ridge(self, gram: np.ndarray) -> np.ndarray:
+        reg = check_real(self.reg, "reg", minimum=0.0)
+        lam = reg * np.trace(gram) / gram.shape[0]
+        return gram + lam * np.eye(gram.shape[0])
+
+    def _demo_weights(self, demos: Demonstrations, basis: GaussianBasis) -> np.ndarray:
+        """Least-squares weights ``(N, D, K)`` of each demonstration."""
+        n_dims, n_basis = demos.n_dims, basis.n_basis
+        if demos.stacked is not None:
+            phi = basis(demos.phases[0])
+            factor = linalg.cho_factor(self._ridge(phi.T @ phi), lower=True)
+            weights = np.empty((demos.n_demos, n_dims, n_basis))
+            for start, stop in self._chunks(demos.stacked.shape):
+                rhs = phi.T @ demos.stacked[start:stop]  # (n, K, D), batched, no copy of the data
+                solved = linalg.cho_solve(factor, rhs.transpose(1, 0, 2).reshape(n_basis, -1))
+                weights[start:stop] = solved.reshape(n_basis, stop - start, n_dims).transpose(1, 2, 0)
+            return weights
+        weights = np.empty((demos.n_demos, n_dims, n_basis))
+        for i, (y, z) in enumerate(zip(demos.trajectories, demos.phases)):
+            phi = basis(z)
+            weights[i] = linalg.solve(self._ridge(phi.T @ phi), phi.T @ y, assume_a="pos").T
+        return weights
+
+    @staticmethod
+    def _chunks(shape: tuple[int, ...]) -> Iterator[tuple[int, int]]:
+        per_demo = int(np.prod(shape[1:]))
+        step = max(1, _CHUNK_VALUES // max(per_demo, 1))
+        for start in range(0, shape[0], step):
+            yield start, min(shape[0], start + step)
+
+    def _residual_groups(self, demos: Demonstrations, basis: GaussianBasis) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Yield ``(phi, Y)`` pairs: a basis matrix and a ``(n, T, D)`` batch of demonstrations sharing it."""
+        if demos.stacked is not None:
+            phi = basis(demos.phases[0])
+            for start, stop in self._chunks(demos.stacked.shape):
+                yield phi, demos.stacked[start:stop]
+        else:
+            for y, z in zip(demos.trajectories, demos.phases):
+                yield basis(z), y[None]
+
+    def fit(self, Y: Any, t: Any = None) -> "ProMP":
+        """Learn the weight distribution from demonstrations.
+
+        Parameters
+        ----------
+        Y : array-like of shape (N, T, D), list of (T_i, D) arrays, or one (T, D) / (T,) demonstration
+            The demonstrations; demonstrations of different lengths are time-normalised to phase.
+        t : array-like or list of array-like, optional
+            Strictly increasing times of each demonstration (default: evenly spaced).
+
+        Returns
+        -------
+        self
+        """
+        basis = self._make_basis()
+        prior_strength = check_real(self.prior_strength, "prior_strength", minimum=0.0)
+        prior_scale = check_real(self.prior_scale, "prior_scale", minimum=0.0, strict=prior_strength > 0)
+        demos = check_demonstrations(Y, t)
+        n_demos, n_dims, n_basis = demos.n_demos, demos.n_dims, basis.n_basis
+        weights = self._demo_weights(demos, basis)
+
+        rss = np.zeros(n_dims)
+        total = np.zeros(n_dims)
+        total_sq = np.zeros(n_dims)
+        offset = 0
+        for phi, batch in self._residual_groups(demos, basis):
+            fitted = np.matmul(phi, weights[offset : offset + batch.shape[0]].transpose(0, 2, 1))
+            rss += np.einsum("ntd,ntd->d", batch - fitted, batch - fitted)
+            total += batch.sum(axis=(0, 1))
+            total_sq += np.einsum("ntd,ntd->d", batch, batch)
+            offset += batch.shape[0]
+        n_values = sum(traj.shape[0] for traj in demos.trajectories)
+        mean_sq = total_sq / n_values
+        signal_var = np.maximum(mean_sq - (total / n_values) ** 2, 0.0)
+        floor = np.maximum(1e-12 * mean_sq, 1e-20)
+        noise_var = np.maximum(rss / max(n_values - n_demos * n_basis, 1), floor)
+
+        flat = weights.reshape(n_demos, n_dims * n_basis)
+        weight_mean = flat.mean(axis=0)
+        centered = flat - weight_mean
+        prior = np.repeat(prior_scale * np.maximum(signal_var, floor), n_basis)
+        weight_cov = (centered.T @ centered + prior_strength * np.diag(prior)) / (n_demos + prior_strength)
+
+        self.basis_ = basis
+        self.n_dims_ = n_dims
+        self.n_demos_ = n_demos
+        self.weights_ = flat
+        self.weight_mean_ = weight_mean
+        self.weight_cov_ = 0.5 * (weight_cov + weight_cov.T)
+        self.noise_var_ = noise_var
+        return self
+
+    # ------------------------------------------------------------ construction
+    def with_distribution(self, weight_mean: Any, weight_cov: Any) -> "ProMP":
+        """A new ProMP with the same basis and noise and the weight distribution ``N(weight_mean, weight_cov)``."""
+        check_is_fitted(self, "weight_mean_")
+        size = self.weight_mean_.shape[0]
+        mean = check_finite_array(weight_mean, "weight_mean", ndim=1)
+        if mean.shape != (size,):
+            raise ValidationError(f"weight_mean must have shape ({size},), got {mean.shape}")
+        cov = check_finite_array(weight_cov, "weight_cov", ndim=2)
+        if cov.shape != (size, size):
+            raise ValidationError(f"weight_cov must have shape ({size}, {size}), got {cov.shape}")
+        cov = check_variance(cov, 1, size, name="weight_cov")
+        return self._derived(mean.copy(), cov)
+
+    def _derived(self, weight_mean: np.ndarray, weight_cov: np.ndarray) -> "ProMP":
+        new = clone(self)
+        new.basis_ = self.basis_
+        new.n_dims_ = self.n_dims_
+        new.n_demos_ = self.n_demos_
+        new.weight_mean_ = weight_mean
+        new.weight_cov_ = 0.5 * (weight_cov + weight_cov.T)
+        new.noise_var_ = self.noise_var_.copy()
+        return new
+
+    # ------------------------------------------------------------- prediction
+    def _blocks(self) -> np.ndarray:
+        """The weight covariance as ``(D, K, D, K)`` blocks."""
+        k = self.basis_.n_basis
+        return self.weight_cov_.reshape(self.n_dims_, k, self.n_dims_, k)
+
+    def mean(self, z: Any = 100) -> np.ndarray:
+        """Mean trajectory ``Φ μ_w`` at phases ``z`` (array, or int number of steps); returns ``(T, D)``."""
+        check_is_fitted(self, "weight_mean_")
+        phi = self.basis_(z)
+        return phi @ self.weight_mean_.reshape(self.n_dims_, -1).T
+
+    def var(self, z: Any = 100, noise: bool = False) -> np.ndarray:
+        """Marginal variance per step and dimension, ``diag(Φ Σ_dd Φᵀ)`` (+ ``σ²_d`` if ``noise``); ``(T, D)``."""
+        check_is_fitted(self, "weight_mean_")
+        phi = self.basis_(z)
+        diag_blocks = np.einsum("dkdl->dkl", self._blocks())  # (D, K, K)
+        variance = np.einsum("dtl,tl->td", phi @ diag_blocks, phi)
+        if noise:
+            variance = variance + self.noise_var_
+        return np.maximum(variance, 0.0)
+
+    def cov(self, z: Any = 100, noise: bool = False) -> np.ndarray:
+        """Covariance between dimensions at each step, ``φ(z)ᵀ Σ_de φ(z)``; returns ``(T, D, D)``."""
+        check_is_fitted(self, "weight_mean_")
+        phi = self.basis_(z)
+        blocks = self._blocks()
+        out = np.empty((phi.shape[0], self.n_dims_, self.n_dims_))
+        for d in range(self.n_dims_):
+            for e in range(d, self.n_dims_):
+                out[:, d, e] = out[:, e, d] = np.einsum("tl,tl->t", phi @ blocks[d, :, e, :], phi)
+        if noise:
+            out[:, np.arange(self.n_dims_), np.arange(self.n_dims_)] += self.noise_var_
+        return out
+
+    def sample(self, n: int, z: Any = 100, random_state: Any = None, noise: bool = False) -> np.ndarray:
+        """Draw ``n`` trajectories ``Φ w`` with ``w ~ N(μ_w, Σ_w)`` (+ ``ε`` if ``noise``); ``(n, T, D)``."""
+        check_is_fitted(self, "weight_mean_")
+        n = check_int(n, "n", minimum=1)
+        rng = check_random_state(random_state)
+        phi = self.basis_(z)
+        draws = self.weight_mean_ + rng.standard_normal((n, self.weight_mean_.shape[0])) @ _psd_sqrt(self.weight_cov_).T
+        samples = (draws.reshape(n, self.n_dims_, -1) @ phi.T).transpose(0, 2, 1)
+        if noise:
+            samples = samples + rng.standard_normal(samples.shape) * np.sqrt(self.noise_var_)
+        return samples
+
+    # ----------------------------------------------------------- conditioning
+    def _observation(self, z: Any, dims: Any, derivative: int) -> tuple[np.ndarray, np.ndarray]:
+        """Phases' basis rows ``(M, K)`` (or their derivative) and the observed dimensions."""
+        derivative = check_int(derivative, "derivative", minimum=0, maximum=1)
+        phases = check_phase(z)
+        rows = self.basis_.derivative(phases) if derivative else self.basis_(phases)
+        return rows, check_dims(dims, self.n_dims_)
+
+    def condition(self, z: Any, y: Any, var: Any = 0.0, dims: Any = None, derivative: int = 0) -> "ProMP":
+        """Condition on via-points; returns a new ProMP.
+
+        Parameters
+        ----------
+        z : float or array-like of shape (M,)
+            Phases of the via-points, in ``[0, 1]``.
+        y : array-like of shape (d,), (M, d) or (M,) when d = 1
+            Desired values of the observed dimensions at each via-point.
+        var : float or array-like
+            The via-points' own variance ``Σ*``: a scalar, one value per via-point ``(M,)``,
+            per value ``(M, d)``, a ``(d, d)`` covariance shared by the via-points, ``(M, d, d)``,
+            or a full ``(M·d, M·d)`` matrix. The model's observation noise is not added.
+        dims : sequence of int, optional
+            Dimensions the via-points constrain (default: all).
+        derivative : {0, 1}
+            0 conditions positions; 1 conditions velocities in phase units, ``dy/dz``.
+
+        Returns
+        -------
+        ProMP
+            The posterior ``μ⁺ = μ + L(y* - Ψμ)``, ``Σ⁺ = Σ - LΨΣ``, ``L = ΣΨᵀ(Σ* + ΨΣΨᵀ)⁻¹``.
+        """
+        check_is_fitted(self, "weight_mean_")
+        rows, dims = self._observation(z, dims, derivative)
+        n_points, n_obs_dims = rows.shape[0], dims.shape[0]
+        target = check_finite_array(y, "y", ndim=(0, 1, 2))
+        if target.size != n_points * n_obs_dims or (target.ndim == 2 and target.shape != (n_points, n_obs_dims)):
+            raise ValidationError(
+                f"y must hold {n_obs_dims} value(s) for each of the {n_points} via-point(s) "
+                f"(shape ({n_points}, {n_obs_dims})), got shape {target.shape}"
+            )
+        target = target.reshape(n_points * n_obs_dims)
+        obs_cov = check_variance(var, n_points, n_obs_dims, name="var")
+        mean, cov = self._gaussian_update(self.weight_mean_, self.weight_cov_, rows, dims, target, obs_cov)
+        return self._derived(mean, cov)
+
+    def _gaussian_update(
+        self,
+        mean: np.ndarray,
+        cov: np.ndarray,
+        rows: np.ndarray,
+        dims: np.ndarray,
+        target: np.ndarray,
+        obs_cov: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Gaussian conditioning of ``N(mean, cov)`` on ``Ψw = target`` with noise ``obs_cov``.
+
+        ``Ψ`` is never formed: its row for (point m, dimension d) is ``rows[m]`` in weight block d.
+        Observations are ordered point-major.
+        """
+        n_dims, n_basis = self.n_dims_, self.basis_.n_basis
+        size = n_dims * n_basis
+        # ΣΨᵀ: (D*K, M, d) -> (D*K, M*d)
+        cross = np.einsum("adk,mk->amd", cov.reshape(size, n_dims, n_basis)[:, dims, :], rows).reshape(size, -1)
+        # ΨΣΨᵀ: observation (m, j) reads block dims[j] of the cross terms
+        innov = np.einsum("mk,jkc->mjc", rows, cross.reshape(n_dims, n_basis, -1)[dims]).reshape(cross.shape[1], -1)
+        predicted = (rows @ mean.reshape(n_dims, n_basis)[dims].T).reshape(-1)
+        gram = obs_cov + 0.5 * (innov + innov.T)
+        factor = _cho_factor_jittered(gram)
+        gain = linalg.cho_solve(factor, cross.T).T  # L = ΣΨᵀ (Σ* + ΨΣΨᵀ)⁻¹
+        new_mean = mean + gain @ (target - predicted)
+        new_cov = cov - gain @ cross.T
+        return new_mean, 0.5 * (new_cov + new_cov.T)
+
+    # -------------------------------------------------- weights and likelihood
+    def transform(self, Y: Any, t: Any = None) -> np.ndarray:
+        """Least-squares weights of demonstrations with this model's basis; returns ``(N, D*K)``."""
+        check_is_fitted(self, "weight_mean_")
+        demos = check_demonstrations(Y, t, n_dims=self.n_dims_)
+        return self._demo_weights(demos, self.basis_).reshape(demos.n_demos, -1)
+
+    def inverse_transform(self, W: Any, z: Any = 100) -> np.ndarray:
+        """Trajectories ``Φ w`` of weights ``W`` ``(N, D*K)`` at phases ``z``; ``(N, T, D)`` (``(T, D)`` for 1-D ``W``)."""
+        check_is_fitted(self, "weight_mean_")
+        weights = check_finite_array(W, "W", ndim=(1, 2))
+        size = self.weight_mean_.shape[0]
+        if weights.shape[-1] != size:
+            raise ValidationError(f"W must have {size} weights per row (D*K = {self.n_dims_}*{self.basis_.n_basis}), got {weights.shape[-1]}")
+        phi = self.basis_(z)
+        out = (np.atleast_2d(weights).reshape(-1, self.n_dims_, self.basis_.n_basis) @ phi.T).transpose(0, 2, 1)
+        return out[0] if weights.ndim == 1 else out
+
+    def reconstruct(self, Y: Any, t: Any = None) -> Any:
+        """Each demonstration rebuilt from its own least-squares weights, in the shape it was given."""
+        check_is_fitted(self, "weight_mean_")
+        demos = check_demonstrations(Y, t, n_dims=self.n_dims_)
+        weights = self._demo_weights(demos, self.basis_)
+        rebuilt = [self.basis_(z) @ w.T for w, z in zip(weights, demos.phases)]
+        if demos.input_shape is None:
+            return rebuilt
+        return np.stack(rebuilt).reshape(demos.input_shape) if len(demos.input_shape) == 3 else rebuilt[0].reshape(demos.input_shape)
+
+    def log_likelihood(self, Y: Any, t: Any = None) -> np.ndarray:
+        """Log density of each demonstration under the model, ``N(Φμ_w, ΦΣ_wΦᵀ + σ²I)``; returns ``(N,)``.
+
+        Uses the Woodbury identity and the matrix determinant lemma in weight space, with
+        ``Σ_w = S Sᵀ``: the cost is ``O(T D K + (D K)³)`` per distinct basis matrix.
+        """
+        check_is_fitted(self, "weight_mean_")
+        demos = check_demonstrations(Y, t, n_dims=self.n_dims_)
+        n_dims, n_basis = self.n_dims_, self.basis_.n_basis
+        root = _psd_sqrt(self.weight_cov_)
+        mean = self.weight_mean_.reshape(n_dims, n_basis)
+        precision = 1.0 / self.noise_var_
+        result = np.empty(demos.n_demos)
+        offset = 0
+        for phi, batch in self._residual_groups(demos, self.basis_):
+            n, steps = batch.shape[0], batch.shape[1]
+            gram = phi.T @ phi
+            # Sᵀ AᵀΛ⁻¹A S with A = blockdiag(Φ), never formed
+            scaled = root.reshape(n_dims, n_basis, -1)
+            inner = np.einsum("dkc,kl,dle->ce", scaled * precision[:, None, None], gram, scaled)
+            core = np.eye(inner.shape[0]) + 0.5 * (inner + inner.T)
+            factor = linalg.cho_factor(core, lower=True)
+            logdet = 2.0 * np.sum(np.log(np.diag(factor[0]))) + steps * np.sum(np.log(self.noise_var_))
+            residual = batch - phi @ mean.T  # (n, T, D)
+            quad = np.einsum("ntd,ntd,d->n", residual, residual, precision)
+            projected = (phi.T @ residual) * precision  # (n, K, D): AᵀΛ⁻¹r
+            u = projected.transpose(0, 2, 1).reshape(n, -1) @ root  # Sᵀ AᵀΛ⁻¹ r
+            quad -= np.einsum("nc,nc->n", u, linalg.cho_solve(factor, u.T).T)
+            result[offset : offset + n] = -0.5 * (quad + logdet + steps * n_dims * np.log(2.0 * np.pi))
+            offset += n
+        return result
+
+    # ------------------------------------------------------------------- files
+    def save(self, path: str | Path) -> Path:
+        """Write the model to an ``.npz`` file (no pickle; JSON header with the format version)."""
+        check_is_fitted(self, "weight_mean_")
+        arrays = {
+            "weight_mean": self.weight_mean_,
+            "weight_cov": self.weight_cov_,
+            "noise_var": self.noise_var_,
+            "n_demos": np.array(self.n_demos_),
+        }
+        if hasattr(self, "weights_"):
+            arrays["weights"] = self.weights_
+        return io.save_model(path, "ProMP", self.get_params(), arrays)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "ProMP":
+        """Read a model written by :meth:`save`; the round trip is exact."""
+        params, arrays = io.load_model(path, "ProMP")
+        try:
+            model = cls(**params)
+            basis = model._make_basis()
+            mean = check_finite_array(arrays["weight_mean"], "weight_mean", ndim=1)
+            cov = check_finite_array(arrays["weight_cov"], "weight_cov", ndim=2)
+            noise = check_finite_array(arrays["noise_var"], "noise_var", ndim=1)
+            n_demos = int(arrays["n_demos"])
+        except (TypeError, KeyError, ValueError) as exc:
+            raise ModelFileError(f"{str(path)!r} is a corrupted ProMP file: {exc}") from exc
+        if mean.shape[0] != noise.shape[0] * basis.n_basis or cov.shape != (mean.shape[0],) * 2:
+            raise ModelFileError(f"{str(path)!r} is a corrupted ProMP file: array shapes do not match")
+        model.basis_ = basis
+        model.n_dims_ = noise.shape[0]
+        model.n_demos_ = n_demos
+        model.weight_mean_ = mean
+        model.weight_cov_ = cov
+        model.noise_var_ = noise
+        if "weights" in arrays:
+            model.weights_ = check_finite_array(arrays["weights"], "weights", ndim=2)
+        return model
