@@ -1,0 +1,327 @@
+"""Spectral segmentation: the paper's eq. (2) on per-step feature vectors.
+
+:func:`spectral_state_labels` clusters any ``(T, F)`` per-step features into states
+(the deep segmenter reuses it on learned hidden states); :func:`refine_boundaries`
+moves change points to where they best split the raw signal; :class:`SpectralSegmenter`
+computes sliding-window features from the raw recording and puts the pieces together.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy import sparse
+from scipy.linalg import eigh
+from sklearn.cluster import KMeans
+from sklearn.neighbors import NearestNeighbors
+
+from .._validation import check_finite_array, check_int, check_random_state, check_real, check_trajectory
+from ..exceptions import ValidationError
+from .base import BaseSegmenter, _check_change_points, labels_to_change_points, labels_to_segments, merge_short_segments
+
+__all__ = ["SpectralSegmenter", "spectral_state_labels", "refine_boundaries", "window_features"]
+
+
+def _int_seed(rng: np.random.RandomState) -> int:
+    return int(rng.randint(np.iinfo(np.int32).max))
+
+
+def spectral_state_labels(
+    features: Any,
+    n_states: int | None = None,
+    sigma: float | None = None,
+    n_neighbors: int | None = None,
+    random_state: Any = None,
+    max_states: int = 10,
+    max_landmarks: int = 1500,
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Cluster per-step feature vectors into states with the paper's eq. (2).
+
+    1. Landmarks: all steps when ``T <= max_landmarks``, else ``max_landmarks`` steps
+       evenly spaced in time (features of a segmentation vary smoothly in time, so this
+       keeps every state that lasts longer than ``T / max_landmarks`` steps).
+    2. A symmetric k-nearest-neighbour graph of the landmarks with the Gaussian affinity
+       ``W_ij = exp(-‖h_i − h_j‖² / 2σ²)`` (eq. 2) on its edges (``W_ij = 0`` elsewhere);
+       memory ``O(m k)``, never ``T x T``.
+    3. The Laplacian ``L = D − W`` in its symmetric normalised form
+       ``L_sym = D^{-1/2} L D^{-1/2}`` (Ng, Jordan & Weiss 2002): its small eigenvectors
+       relax the normalised cut, which — unlike the plain ``D − W`` — does not favour
+       cutting off a few weakly connected outlying steps as a "state".
+    4. The number of states ``K`` is the position of the largest gap between the
+       ``max_states + 1`` smallest eigenvalues of ``L_sym`` (the eigengap heuristic),
+       unless ``n_states`` is given.
+    5. k-means on the row-normalised embedding of the ``K`` smallest eigenvectors.
+    6. Every non-landmark step takes the state of its nearest landmark in feature space.
+
+    Parameters
+    ----------
+    features : array-like of shape (T, F)
+        One feature vector per step.
+    n_states : int, optional
+        Number of states; by the eigengap when None.
+    sigma : float, optional
+        Affinity width σ. Default: the median distance of the landmarks to their k
+        nearest neighbours — scale-free (it follows the units of the features) and the
+        typical distance at which a step still has neighbours.
+    n_neighbors : int, optional
+        ``k`` of the neighbour graph. Default ``max(10, ceil(2 ln m))`` for ``m`` landmarks
+        (``O(log m)`` neighbours keep a random geometric graph connected).
+    random_state : None, int or RandomState
+        Seed of k-means.
+    max_states : int
+        Largest number of states the eigengap may choose.
+    max_landmarks : int
+        Most steps the graph is built on.
+
+    Returns
+    -------
+    labels : ndarray of int, shape (T,)
+    info : dict
+        ``sigma``, ``n_neighbors``, ``n_states``, ``eigenvalues`` (the smallest ones of
+        ``L_sym``), ``landmarks`` (indices) and ``embedding`` (landmark rows).
+    """
+    h = check_finite_array(features, "features", ndim=2)
+    n_steps = h.shape[0]
+    if n_steps < 2:
+        raise ValidationError(f"features must have at least 2 rows (time steps), got shape {h.shape}")
+    max_states = check_int(max_states, "max_states", minimum=1)
+    max_landmarks = check_int(max_landmarks, "max_landmarks", minimum=2)
+    rng = check_random_state(random_state)
+
+    if n_steps > max_landmarks:
+        landmarks = np.unique(np.round(np.linspace(0, n_steps - 1, max_landmarks)).astype(np.intp))
+    else:
+        landmarks = np.arange(n_steps)
+    hl = h[landmarks]
+    m = hl.shape[0]
+    if n_states is not None:
+        n_states = check_int(n_states, "n_states", minimum=1, maximum=m)
+    if n_neighbors is None:
+        k = max(10, int(np.ceil(2.0 * np.log(m))))
+    else:
+        k = check_int(n_neighbors, "n_neighbors", minimum=1)
+    k = min(k, m - 1)
+
+    if k < 1 or np.ptp(hl, axis=0).max() == 0.0:
+        # all landmarks identical: one state
+        return np.zeros(n_steps, dtype=np.intp), {
+            "sigma": 0.0, "n_neighbors": k, "n_states": 1, "eigenvalues": np.zeros(1),
+            "landmarks": landmarks, "embedding": np.zeros((m, 1)),
+        }
+
+    nn = NearestNeighbors(n_neighbors=k + 1).fit(hl)
+    dist, ind = nn.kneighbors(hl)
+    dist, ind = dist[:, 1:], ind[:, 1:]  # drop self
+    if sigma is None:
+        sigma = float(np.median(dist))
+        if sigma <= 0.0:
+            positive = dist[dist > 0]
+            sigma = float(np.median(positive)) if positive.size else 1.0
+    else:
+        sigma = check_real(sigma, "sigma", minimum=0.0, strict=True)
+
+    weights = np.exp(-(dist**2) / (2.0 * sigma**2))  # eq. (2)
+    rows = np.repeat(np.arange(m), k)
+    W = sparse.csr_matrix((weights.ravel(), (rows, ind.ravel())), shape=(m, m))
+    W = W.maximum(W.T)  # symmetric kNN graph
+    degree = np.asarray(W.sum(axis=1)).ravel()
+    d_inv_sqrt = 1.0 / np.sqrt(np.maximum(degree, np.finfo(float).tiny))
+    # L_sym = I - D^{-1/2} W D^{-1/2}; its smallest eigenvectors are the largest of A
+    A = sparse.diags(d_inv_sqrt) @ W @ sparse.diags(d_inv_sqrt)
+    n_eig = min(m, max_states + 1)
+    values, vectors = eigh(A.toarray(), subset_by_index=[m - n_eig, m - 1])
+    eigenvalues = np.clip(1.0 - values[::-1], 0.0, 2.0)
+    vectors = vectors[:, ::-1]
+
+    if n_states is None:
+        gaps = np.diff(eigenvalues)
+        n_states = int(np.argmax(gaps[: max_states])) + 1 if gaps.size else 1
+    if n_states == 1:
+        landmark_labels = np.zeros(m, dtype=np.intp)
+        embedding = vectors[:, :1]
+    else:
+        embedding = vectors[:, :n_states]
+        norms = np.linalg.norm(embedding, axis=1, keepdims=True)
+        embedding = embedding / np.maximum(norms, np.finfo(float).tiny)
+        km = KMeans(n_clusters=n_states, n_init=10, random_state=_int_seed(rng))
+        landmark_labels = km.fit_predict(embedding).astype(np.intp)
+
+    if m == n_steps:
+        labels = landmark_labels
+    else:
+        nearest = NearestNeighbors(n_neighbors=1).fit(hl).kneighbors(h, return_distance=False)[:, 0]
+        labels = landmark_labels[nearest]
+    info = {
+        "sigma": sigma, "n_neighbors": k, "n_states": int(n_states), "eigenvalues": eigenvalues,
+        "landmarks": landmarks, "embedding": embedding,
+    }
+    return labels, info
+
+
+def _moving_sums(x: np.ndarray, w: int) -> np.ndarray:
+    """Sums of ``x`` over centred windows of ``w`` steps, shrunk at the edges; also their sizes."""
+    n = x.shape[0]
+    c = np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(x, axis=0)])
+    lo = np.clip(np.arange(n) - w // 2, 0, n)
+    hi = np.clip(np.arange(n) - w // 2 + w, 0, n)
+    return c[hi] - c[lo], (hi - lo)
+
+
+def window_features(y: Any, scales: Any) -> np.ndarray:
+    """Sliding-window statistics of every channel at every scale (centred windows).
+
+    For each channel (already scaled by the caller) and window length ``w``: the local
+    level (mean), the local slope times ``w`` (the change across the window), and the
+    local amplitude (standard deviation about the local linear trend). All three are in
+    the units of the channel, so no feature is amplified beyond the signal's own scale.
+
+    Parameters
+    ----------
+    y : array-like of shape (T, D)
+    scales : sequence of int
+        Window lengths in steps.
+
+    Returns
+    -------
+    ndarray of shape (T, 3 * D * len(scales))
+    """
+    x = check_trajectory(y, "y")
+    n = x.shape[0]
+    t = np.arange(n, dtype=np.float64)[:, None]
+    out = []
+    for w in scales:
+        w = check_int(w, "scales", minimum=2)
+        s0 = _moving_sums(np.ones((n, 1)), w)[0]
+        st = _moving_sums(t, w)[0]
+        stt = _moving_sums(t * t, w)[0]
+        sy = _moving_sums(x, w)[0]
+        sty = _moving_sums(t * x, w)[0]
+        syy = _moving_sums(x * x, w)[0]
+        mean_t = st / s0
+        mean_y = sy / s0
+        var_t = np.maximum(stt / s0 - mean_t**2, 1e-12)
+        cov_ty = sty / s0 - mean_t * mean_y
+        slope = cov_ty / var_t
+        var_y = np.maximum(syy / s0 - mean_y**2, 0.0)
+        resid = np.maximum(var_y - slope * cov_ty, 0.0)
+        out += [mean_y, slope * w, np.sqrt(resid)]
+    return np.concatenate(out, axis=1)
+
+
+def _piecewise_linear_sse(prefix: list[np.ndarray], lo: int, hi: int) -> float:
+    """Residual sum of squares of one least-squares line per channel over ``[lo, hi)``."""
+    s0 = hi - lo
+    if s0 < 2:
+        return 0.0
+    st, stt, sy, sty, syy = (p[hi] - p[lo] for p in prefix)
+    var_t = float(stt[0] - st[0] * st[0] / s0)
+    cov = sty - st * sy / s0
+    var_y = syy - sy * sy / s0
+    explained = cov * cov / var_t if var_t > 0.0 else 0.0
+    return float(np.sum(np.maximum(var_y - explained, 0.0)))
+
+
+def refine_boundaries(signal: Any, change_points: Any, radius: int, min_size: int = 2) -> np.ndarray:
+    """Move each change point, within ``radius`` steps, to where it best splits the raw signal.
+
+    Around every change point ``c`` (between its neighbours ``a`` and ``b``), the
+    stretch ``[max(a, c - 2 radius), min(b, c + 2 radius))`` is split at each candidate
+    ``s`` with ``|s - c| <= radius`` into two parts, each fitted by one least-squares
+    line per channel; the boundary moves to the ``s`` with the smallest total residual
+    (a level, slope or amplitude change all raise the residual of a wrong split). Sums
+    are cumulative, so the cost is ``O(T D + C radius D)``. Change points are processed
+    left to right using the already-refined left neighbour, and stay sorted and unique.
+
+    Parameters
+    ----------
+    signal : array-like of shape (T,) or (T, D)
+        The raw signal (scale each channel beforehand if channels differ in units).
+    change_points : array-like of int
+        Sorted, strictly inside ``(0, T)``.
+    radius : int
+        Largest move in steps.
+    min_size : int
+        Smallest segment a move may leave.
+
+    Returns
+    -------
+    ndarray of int
+    """
+    x = check_trajectory(signal, "signal")
+    n = x.shape[0]
+    radius = check_int(radius, "radius", minimum=0)
+    min_size = check_int(min_size, "min_size", minimum=1)
+    cps = _check_change_points(change_points, n).copy()
+    if cps.size == 0 or radius == 0:
+        return cps
+    t = (np.arange(n, dtype=np.float64) - n / 2.0)[:, None]
+
+    def cumulative(v: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.zeros((1, v.shape[1])), np.cumsum(v, axis=0)])
+
+    prefix = [cumulative(v) for v in (t, t * t, x, t * x, x * x)]
+    for i, c in enumerate(cps):
+        a = cps[i - 1] if i > 0 else 0
+        b = cps[i + 1] if i + 1 < cps.size else n
+        lo, hi = max(a, c - 2 * radius), min(b, c + 2 * radius)
+        first, last = max(lo + min_size, c - radius), min(hi - min_size, c + radius)
+        if first > last:
+            continue
+        costs = [
+            _piecewise_linear_sse(prefix, lo, s) + _piecewise_linear_sse(prefix, s, hi)
+            for s in range(first, last + 1)
+        ]
+        cps[i] = first + int(np.argmin(costs))
+    return cps
+
+
+class SpectralSegmenter(BaseSegmenter):
+    """Segmentation by spectral clustering of sliding-window features (paper eq. 2).
+
+    Draft: see the module docstring.
+    """
+
+    def __init__(
+        self,
+        n_states: int | None = None,
+        scales: Any = None,
+        min_duration: int | None = None,
+        sigma: float | None = None,
+        n_neighbors: int | None = None,
+        refine: bool = True,
+        random_state: Any = None,
+    ):
+        self.n_states = n_states
+        self.scales = scales
+        self.min_duration = min_duration
+        self.sigma = sigma
+        self.n_neighbors = n_neighbors
+        self.refine = refine
+        self.random_state = random_state
+
+    def _fit_labels(self, recordings: list[np.ndarray]) -> list[np.ndarray]:
+        pooled = np.concatenate(recordings)
+        centre = np.median(pooled, axis=0)
+        spread = np.std(pooled, axis=0)
+        spread[spread == 0] = 1.0
+        scaled = [(r - centre) / spread for r in recordings]
+        t_min = min(r.shape[0] for r in recordings)
+        scales = self.scales if self.scales is not None else [max(4, t_min // d) for d in (100, 50, 25)]
+        feats = [window_features(r, scales) for r in scaled]
+        labels, self.spectral_info_ = spectral_state_labels(
+            np.concatenate(feats), n_states=self.n_states, sigma=self.sigma,
+            n_neighbors=self.n_neighbors, random_state=self.random_state,
+        )
+        labels = np.split(labels, np.cumsum([r.shape[0] for r in recordings])[:-1])
+        min_duration = self.min_duration if self.min_duration is not None else min(scales)
+        out = []
+        for r, lab in zip(scaled, labels):
+            lab = merge_short_segments(lab, min_duration)
+            if self.refine:
+                cps = refine_boundaries(r, labels_to_change_points(lab), radius=min(scales))
+                segs = labels_to_segments(lab)
+                bounds = np.concatenate([[0], cps, [r.shape[0]]])
+                lab = np.repeat([s[2] for s in segs], np.diff(bounds))
+            out.append(lab)
+        return out
