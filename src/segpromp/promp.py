@@ -143,23 +143,41 @@ class ProMP(BaseEstimator):
         lam = reg * np.trace(gram) / gram.shape[0]
         return gram + lam * np.eye(gram.shape[0])
 
-    def _demo_weights(self, demos: Demonstrations, basis: GaussianBasis) -> np.ndarray:
-        """Least-squares weights ``(N, D, K)`` of each demonstration."""
+    def _demo_weights(self, demos: Demonstrations, basis: GaussianBasis) -> tuple[np.ndarray, np.ndarray]:
+        """Least-squares weights ``(N, D, K)`` of each demonstration and their residual sums of squares ``(N, D)``.
+
+        The residuals come from the normal equations, ``‖y - Φw‖² = yᵀy - 2wᵀΦᵀy + wᵀΦᵀΦw``,
+        so the data are read once; the rounding error of this form, about ``1e-16 yᵀy``, is far
+        below the noise floor used in ``fit``.
+        """
         n_dims, n_basis = demos.n_dims, basis.n_basis
+        weights = np.empty((demos.n_demos, n_dims, n_basis))
+        rss = np.empty((demos.n_demos, n_dims))
         if demos.stacked is not None:
             phi = basis(demos.phases[0])
-            factor = linalg.cho_factor(self._ridge(phi.T @ phi), lower=True)
-            weights = np.empty((demos.n_demos, n_dims, n_basis))
+            gram = phi.T @ phi
+            factor = linalg.cho_factor(self._ridge(gram), lower=True)
             for start, stop in self._chunks(demos.stacked.shape):
-                rhs = phi.T @ demos.stacked[start:stop]  # (n, K, D), batched, no copy of the data
-                solved = linalg.cho_solve(factor, rhs.transpose(1, 0, 2).reshape(n_basis, -1))
-                weights[start:stop] = solved.reshape(n_basis, stop - start, n_dims).transpose(1, 2, 0)
-            return weights
-        weights = np.empty((demos.n_demos, n_dims, n_basis))
+                batch = demos.stacked[start:stop]
+                rhs = (phi.T @ batch).transpose(0, 2, 1)  # (n, D, K), batched, no copy of the data
+                solved = linalg.cho_solve(factor, rhs.reshape(-1, n_basis).T, check_finite=False).T.reshape(rhs.shape)
+                weights[start:stop] = solved
+                rss[start:stop] = self._rss(batch, rhs, solved, gram)
+            return weights, rss
         for i, (y, z) in enumerate(zip(demos.trajectories, demos.phases)):
             phi = basis(z)
-            weights[i] = linalg.solve(self._ridge(phi.T @ phi), phi.T @ y, assume_a="pos").T
-        return weights
+            gram = phi.T @ phi
+            rhs = (phi.T @ y).T[None]
+            weights[i] = linalg.solve(self._ridge(gram), rhs[0].T, assume_a="pos").T
+            rss[i] = self._rss(y[None], rhs, weights[i][None], gram)
+        return weights, rss
+
+    @staticmethod
+    def _rss(batch: np.ndarray, rhs: np.ndarray, weights: np.ndarray, gram: np.ndarray) -> np.ndarray:
+        """Residual sum of squares ``(n, D)`` of ``batch`` ``(n, T, D)`` from its normal-equation terms."""
+        fitted_sq = np.einsum("ndk,kl,ndl->nd", weights, gram, weights)
+        cross = np.einsum("ndk,ndk->nd", weights, rhs)
+        return np.maximum(np.einsum("ntd,ntd->nd", batch, batch) - 2.0 * cross + fitted_sq, 0.0)
 
     @staticmethod
     def _chunks(shape: tuple[int, ...]) -> Iterator[tuple[int, int]]:
@@ -197,19 +215,16 @@ class ProMP(BaseEstimator):
         prior_scale = check_real(self.prior_scale, "prior_scale", minimum=0.0, strict=prior_strength > 0)
         demos = check_demonstrations(Y, t)
         n_demos, n_dims, n_basis = demos.n_demos, demos.n_dims, basis.n_basis
-        weights = self._demo_weights(demos, basis)
+        weights, rss = self._demo_weights(demos, basis)
+        rss = rss.sum(axis=0)
 
-        rss = np.zeros(n_dims)
-        total = np.zeros(n_dims)
-        total_sq = np.zeros(n_dims)
-        offset = 0
-        for phi, batch in self._residual_groups(demos, basis):
-            fitted = np.matmul(phi, weights[offset : offset + batch.shape[0]].transpose(0, 2, 1))
-            rss += np.einsum("ntd,ntd->d", batch - fitted, batch - fitted)
-            total += batch.sum(axis=(0, 1))
-            total_sq += np.einsum("ntd,ntd->d", batch, batch)
-            offset += batch.shape[0]
         n_values = sum(traj.shape[0] for traj in demos.trajectories)
+        if demos.stacked is not None:
+            total = np.einsum("ntd->d", demos.stacked)
+            total_sq = np.einsum("ntd,ntd->d", demos.stacked, demos.stacked)
+        else:
+            total = sum(traj.sum(axis=0) for traj in demos.trajectories)
+            total_sq = sum(np.einsum("td,td->d", traj, traj) for traj in demos.trajectories)
         mean_sq = total_sq / n_values
         signal_var = np.maximum(mean_sq - (total / n_values) ** 2, 0.0)
         floor = np.maximum(1e-12 * mean_sq, 1e-20)
@@ -379,7 +394,7 @@ class ProMP(BaseEstimator):
         """Least-squares weights of demonstrations with this model's basis; returns ``(N, D*K)``."""
         check_is_fitted(self, "weight_mean_")
         demos = check_demonstrations(Y, t, n_dims=self.n_dims_)
-        return self._demo_weights(demos, self.basis_).reshape(demos.n_demos, -1)
+        return self._demo_weights(demos, self.basis_)[0].reshape(demos.n_demos, -1)
 
     def inverse_transform(self, W: Any, z: Any = 100) -> np.ndarray:
         """Trajectories ``Φ w`` of weights ``W`` ``(N, D*K)`` at phases ``z``; ``(N, T, D)`` (``(T, D)`` for 1-D ``W``)."""
@@ -396,7 +411,7 @@ class ProMP(BaseEstimator):
         """Each demonstration rebuilt from its own least-squares weights, in the shape it was given."""
         check_is_fitted(self, "weight_mean_")
         demos = check_demonstrations(Y, t, n_dims=self.n_dims_)
-        weights = self._demo_weights(demos, self.basis_)
+        weights, _ = self._demo_weights(demos, self.basis_)
         rebuilt = [self.basis_(z) @ w.T for w, z in zip(weights, demos.phases)]
         if demos.input_shape is None:
             return rebuilt

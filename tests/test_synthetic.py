@@ -1,0 +1,57 @@
+"""The paper's Algorithm 2 generator and its ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import segpromp as sp
+
+
+def test_reproduces_algorithm_2_step_by_step() -> None:
+    t, y, truth = sp.datasets.paper_trajectory(num_points=1000, num_obstacles=5, noise_level=0.1, random_state=3)
+    rng = np.random.RandomState(3)
+    expected_t = np.linspace(0, 4 * np.pi, 1000)
+    expected = np.sin(expected_t) + rng.normal(0, 0.1, 1000)
+    for obstacle in rng.randint(0, 1000, 5):
+        expected[max(0, obstacle - 50) : min(1000, obstacle + 50)] *= rng.uniform(-1, 1)
+    np.testing.assert_array_equal(t, expected_t)
+    np.testing.assert_array_equal(y, expected)
+    assert len(truth.windows) == 5
+
+
+@given(st.integers(0, 10_000), st.integers(0, 8), st.integers(150, 1500))
+def test_ground_truth_is_consistent(seed: int, n_obstacles: int, n_points: int) -> None:
+    t, y, truth = sp.datasets.paper_trajectory(num_points=n_points, num_obstacles=n_obstacles, random_state=seed)
+    cps = truth.change_points
+    assert np.all(np.diff(cps) > 0) and np.all((cps > 0) & (cps < n_points))
+    edges = {e for start, stop, _ in truth.windows for e in (start, stop) if 0 < e < n_points}
+    assert set(cps.tolist()) == edges
+    factor = np.ones(n_points)
+    for start, stop, scale in truth.windows:
+        assert 0 <= start < stop <= n_points
+        factor[start:stop] *= scale
+    np.testing.assert_allclose(truth.clean, np.sin(t) * factor)
+    # labels change only at change points and are 0 where undisturbed
+    switches = np.flatnonzero(np.diff(truth.labels)) + 1
+    assert set(switches.tolist()) <= set(cps.tolist())
+    assert np.all(truth.labels[factor == 1.0] == 0)
+
+
+def test_noise_free_equals_clean_and_seed_is_reproducible() -> None:
+    _, y, truth = sp.datasets.paper_trajectory(noise_level=0.0, random_state=1)
+    np.testing.assert_array_equal(y, truth.clean)
+    a = sp.datasets.paper_trajectory(random_state=7)[1]
+    b = sp.datasets.paper_trajectory(random_state=7)[1]
+    np.testing.assert_array_equal(a, b)
+
+
+def test_rejects_bad_arguments() -> None:
+    with pytest.raises(sp.ValidationError, match="num_points"):
+        sp.datasets.paper_trajectory(num_points=1)
+    with pytest.raises(sp.ValidationError, match="noise_level"):
+        sp.datasets.paper_trajectory(noise_level=-0.1)
+    with pytest.raises(sp.ValidationError, match="random_state"):
+        sp.datasets.paper_trajectory(random_state="seed")
