@@ -27,7 +27,7 @@ demo: $(VENV)/.base
 	$(VENV)/bin/segpromp demo --out results/demo
 
 test: $(VENV)/.test
-	$(PY) -m pytest
+	$(PY) -m pytest -q
 
 bench: $(VENV)/.bench
 	$(PY) benchmarks/run_all.py --out results/bench
