@@ -42,13 +42,14 @@ class OnlineAdapter:
     **Phase estimation** (``phase_estimation=True``). When the movement runs faster or
     slower than the demonstrations, :meth:`update` takes the *time* since the start of the
     movement instead of a phase. The phase is modelled as ``z = min(α t / duration, 1)``
-    with an unknown constant speed ``α`` from the grid ``speeds``. Like intprim's phase
-    estimation, the speed is inferred from the likelihood of the observations: each
-    candidate speed accumulates the log-likelihood of every observation under the prior
-    ProMP's marginal at its phase, ``N(y; μ(z_α), Σ_y(z_α) + R)`` (a discrete Bayesian
-    filter over the phase velocity with a uniform prior over ``log α``); the most likely
-    speed ``speed_`` gives the phase. When the estimate changes, the observations seen so far
-    are folded in again at their new phases; otherwise only the new one is.
+    with an unknown constant speed ``α`` from the grid ``speeds``, and the speed is inferred
+    by Bayesian model selection, as intprim's phase estimation infers the phase velocity
+    from the observations: one Kalman filter per candidate speed (batched over the grid)
+    folds each observation in at that speed's phase and accumulates its predictive
+    log-likelihood ``log N(y; Ψμ, S)``; these sum to the exact marginal likelihood
+    ``log p(y_1..k | α)``. ``speed_`` is the most likely speed (uniform prior over the grid),
+    and :attr:`promp`, :meth:`mean` and :meth:`var` describe that speed's posterior. An
+    update then costs ``len(speeds)`` plain updates.
 
     Parameters
     ----------
@@ -61,7 +62,7 @@ class OnlineAdapter:
     duration : float
         Duration of the movement at speed 1, in the units of the times given.
     speeds : array-like, optional
-        Candidate speeds ``α`` (positive). Default ``geomspace(0.5, 2, 61)``.
+        Candidate speeds ``α`` (positive). Default ``geomspace(0.5, 2, 31)``.
 
     Attributes
     ----------
@@ -70,8 +71,6 @@ class OnlineAdapter:
     speed_ : float
         Current speed estimate (1.0 without phase estimation).
     """
-
-    _GRID = 1001  # phases at which the prior marginal is tabulated for phase estimation
 
     def __init__(
         self,
@@ -116,18 +115,16 @@ class OnlineAdapter:
         self._posterior: ProMP | None = None
         self.n_updates_ = 0
         self.speed_ = 1.0
-        self._times: list[float] = []
-        self._obs: list[tuple[np.ndarray, np.ndarray | None]] = []
         if self.phase_estimation:
             self._duration = check_real(self.duration, "duration", minimum=0.0, strict=True)
-            grid = np.geomspace(0.5, 2.0, 61) if self.speeds is None else check_finite_array(self.speeds, "speeds", ndim=1)
+            grid = np.geomspace(0.5, 2.0, 31) if self.speeds is None else check_finite_array(self.speeds, "speeds", ndim=1)
             if grid.size == 0 or np.any(grid <= 0):
                 raise ValidationError(f"speeds must be a non-empty list of positive speeds, got {self.speeds!r}")
             self._speeds = grid
             self._loglik = np.zeros(grid.size)
-            phases = np.linspace(0.0, 1.0, self._GRID)
-            self._grid_mean = promp.mean(phases)
-            self._grid_var = promp.var(phases) + noise
+            self._bank_mean = np.repeat(self._mean[None], grid.size, axis=0)
+            self._bank_cov = np.repeat(self._cov[None], grid.size, axis=0)
+            self._select(int(np.argmin(np.abs(np.log(grid)))))
         return self
 
     # ------------------------------------------------------------------ hot path
@@ -204,25 +201,43 @@ class OnlineAdapter:
         self._fold(z, y, sel)
         return self
 
+    def _select(self, best: int) -> None:
+        self.speed_ = float(self._speeds[best])
+        self._mean = self._bank_mean[best]
+        self._cov = self._bank_cov[best]
+        self._posterior = None
+
     def _update_timed(self, t: float, y: np.ndarray, sel: np.ndarray | None) -> None:
+        """One Kalman update per candidate speed (batched), scoring each by its predictive likelihood."""
+        n_dims, n_basis = self._D, self._K
+        n_speeds, n_weights = self._bank_mean.shape
         phases = np.minimum(self._speeds * (t / self._duration), 1.0)
-        index = np.rint(phases * (self._GRID - 1)).astype(np.intp)
-        cols = slice(None) if sel is None else sel
-        mean = self._grid_mean[index][:, cols]
-        var = self._grid_var[index][:, cols]
-        self._loglik -= 0.5 * np.sum((y - mean) ** 2 / var + np.log(var), axis=1)
-        self._times.append(t)
-        self._obs.append((y, sel))
-        speed = float(self._speeds[int(np.argmax(self._loglik))])
-        if speed == self.speed_:
-            self._fold(self.phase_at(t), y, sel)
-            return
-        self.speed_ = speed
-        self._mean[:] = self.prior.weight_mean_
-        self._cov[:] = self.prior.weight_cov_
-        self.n_updates_ = 0
-        for ti, (yi, si) in zip(self._times, self._obs):
-            self._fold(self.phase_at(ti), yi, si)
+        u = (phases[:, None] - self._centers[None]) * self._inv_width
+        exponent = -0.5 * u * u
+        if self._normalized:
+            exponent -= exponent.max(axis=1, keepdims=True)
+        phi = np.exp(exponent)
+        if self._normalized:
+            phi /= phi.sum(axis=1, keepdims=True)
+        cross = np.matmul(self._bank_cov.reshape(n_speeds, n_weights * n_dims, n_basis), phi[:, :, None])
+        cross = cross.reshape(n_speeds, n_weights, n_dims)
+        dims = slice(None) if sel is None else sel
+        cross = cross[:, :, dims]
+        d = cross.shape[2]
+        blocks = cross.reshape(n_speeds, n_dims, n_basis, d)[:, dims]
+        S = np.einsum("ak,ajkl->ajl", phi, blocks)
+        S[:, np.arange(d), np.arange(d)] += self._R[dims]
+        predicted = np.einsum("ajk,ak->aj", self._bank_mean.reshape(n_speeds, n_dims, n_basis)[:, dims], phi)
+        rhs = np.concatenate([np.swapaxes(cross, 1, 2), (y - predicted)[:, :, None]], axis=2)
+        solved = np.linalg.solve(S, rhs)  # S⁻¹ [Pᵀ | y - Ψμ] per speed
+        _, logdet = np.linalg.slogdet(S)
+        innovation = y - predicted
+        # log N(y; Ψμ, S): the sequential predictive likelihoods multiply to p(y_1..k | α)
+        self._loglik -= 0.5 * (np.einsum("aj,aj->a", innovation, solved[:, :, -1]) + logdet)
+        self._bank_mean += np.einsum("aij,aj->ai", cross, solved[:, :, -1])
+        self._bank_cov -= np.matmul(cross, solved[:, :, :-1])
+        self.n_updates_ += 1
+        self._select(int(np.argmax(self._loglik)))
 
     # --------------------------------------------------------------- prediction
     def phase_at(self, t: float) -> float:

@@ -1,0 +1,245 @@
+"""Tests for segpromp.adapt: online adaptation, phase estimation and obstacle avoidance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from segpromp import InfeasibleError, OnlineAdapter, ProMP, avoid_obstacles
+from segpromp.exceptions import ValidationError
+
+
+def _demos(n: int, n_steps: int, n_dims: int, seed: int) -> np.ndarray:
+    rng = np.random.RandomState(seed)
+    z = np.linspace(0.0, 1.0, n_steps)
+    freq = 1.0 + 0.2 * rng.normal(size=(n, 1, n_dims))
+    amp = 1.0 + 0.2 * rng.normal(size=(n, 1, n_dims))
+    return amp * np.sin(2 * np.pi * freq * z[None, :, None]) + 0.05 * rng.normal(size=(n, n_steps, n_dims))
+
+
+@pytest.fixture(scope="module")
+def promp3() -> ProMP:
+    return ProMP(n_basis=8).fit(_demos(20, 80, 3, 0))
+
+
+@pytest.fixture(scope="module")
+def promp2d() -> ProMP:
+    """A 2-D path from (0, 0) to (1, 0) bulging upwards, with some spread."""
+    rng = np.random.RandomState(1)
+    z = np.linspace(0.0, 1.0, 100)
+    x = z[None] + 0.03 * rng.normal(size=(15, 1))
+    y = (0.4 + 0.05 * rng.normal(size=(15, 1))) * np.sin(np.pi * z[None])
+    return ProMP(n_basis=10).fit(np.stack([x, y], axis=-1) + 0.01 * rng.normal(size=(15, 100, 2)))
+
+
+# ------------------------------------------------------------------ OnlineAdapter
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    phases=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=6),
+    obs_var=st.floats(1e-4, 1.0),
+    seed=st.integers(0, 1000),
+)
+def test_k_updates_equal_one_batch_conditioning(promp3, phases, obs_var, seed) -> None:
+    y = np.random.RandomState(seed).normal(size=(len(phases), 3))
+    adapter = OnlineAdapter(promp3, obs_var=obs_var)
+    for zi, yi in zip(phases, y):
+        adapter.update(zi, yi)
+    batch = promp3.condition(np.array(phases), y, var=obs_var)
+    np.testing.assert_allclose(adapter.promp.weight_mean_, batch.weight_mean_, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(adapter.promp.weight_cov_, batch.weight_cov_, rtol=1e-6, atol=1e-9)
+    assert adapter.n_updates_ == len(phases)
+
+
+def test_partial_observations_equal_conditioning_on_those_dims(promp3) -> None:
+    var = np.array([0.01, 0.02, 0.03])
+    adapter = OnlineAdapter(promp3, obs_var=var).update(0.3, [0.5, -0.2], dims=[2, 0]).update(0.6, [0.1], dims=[1])
+    step = promp3.condition(0.3, [0.5, -0.2], var=var[[2, 0]], dims=[2, 0]).condition(0.6, [0.1], var=0.02, dims=[1])
+    np.testing.assert_allclose(adapter.promp.weight_mean_, step.weight_mean_, atol=1e-10)
+    np.testing.assert_allclose(adapter.promp.weight_cov_, step.weight_cov_, atol=1e-10)
+
+
+def test_default_obs_var_is_the_model_noise(promp3) -> None:
+    adapter = OnlineAdapter(promp3).update(0.5, [1.0, 0.0, -1.0])
+    batch = promp3.condition(0.5, [1.0, 0.0, -1.0], var=promp3.noise_var_[None, :])
+    np.testing.assert_allclose(adapter.mean(20), batch.mean(20), atol=1e-10)
+    np.testing.assert_allclose(adapter.var(20), batch.var(20), atol=1e-10)
+
+
+def test_prior_is_never_modified_and_reset_restores_it(promp3) -> None:
+    mean0, cov0 = promp3.weight_mean_.copy(), promp3.weight_cov_.copy()
+    y = np.array([2.0, 2.0, 2.0])
+    adapter = OnlineAdapter(promp3, obs_var=0.01)
+    adapter.update(0.5, y)
+    assert np.abs(adapter.mean([0.5])[0] - y).max() < np.abs(promp3.mean([0.5])[0] - y).max()
+    np.testing.assert_array_equal(promp3.weight_mean_, mean0)
+    np.testing.assert_array_equal(promp3.weight_cov_, cov0)
+    adapter.reset()
+    np.testing.assert_array_equal(adapter.promp.weight_mean_, mean0)
+    assert adapter.n_updates_ == 0
+
+
+def test_observing_reduces_variance_near_the_observation(promp3) -> None:
+    adapter = OnlineAdapter(promp3, obs_var=1e-4).update(0.4, [0.0, 0.0, 0.0])
+    assert np.all(adapter.var([0.4])[0] < 0.05 * promp3.var([0.4])[0])
+
+
+def test_phase_estimation_recovers_the_speed() -> None:
+    promp = ProMP(n_basis=12).fit(_demos(20, 200, 2, 2))
+    truth = promp.mean(400) + 0.02 * np.random.RandomState(5).normal(size=(400, 2))
+    speed, duration = 1.5, 2.0
+    times = np.linspace(0.0, duration / speed, 400)  # the whole movement, 1.5x faster
+    assumed = OnlineAdapter(promp, obs_var=1e-3)
+    estimated = OnlineAdapter(promp, obs_var=1e-3, phase_estimation=True, duration=duration)
+    for ti, yi in zip(times[:160], truth[:160]):
+        estimated.update(ti, yi)
+        assumed.update(min(ti / duration, 1.0), yi)
+    assert estimated.speed_ == pytest.approx(speed, rel=0.05)
+    assert estimated.phase_at(times[159]) == pytest.approx(0.4, abs=0.03)
+    rest = np.linspace(0.0, 1.0, 400)[160:]
+    err_est = np.abs(estimated.mean(rest) - truth[160:]).mean()
+    err_assumed = np.abs(assumed.mean(rest) - truth[160:]).mean()
+    assert err_est < 0.5 * err_assumed
+
+
+@pytest.mark.parametrize(
+    "z, y, dims, match",
+    [
+        (0.5, [np.nan, 0.0, 0.0], None, "finite"),
+        (1.5, [0.0, 0.0, 0.0], None, r"\[0, 1\]"),
+        (float("nan"), [0.0, 0.0, 0.0], None, r"\[0, 1\]"),
+        ("x", [0.0, 0.0, 0.0], None, "real number"),
+        (0.5, [0.0, 0.0], None, "3 value"),
+        (0.5, [0.0], [5], "dims"),
+        (0.5, [0.0, 1.0], [1, 1], "repeat"),
+    ],
+)
+def test_bad_updates(promp3, z, y, dims, match) -> None:
+    adapter = OnlineAdapter(promp3)
+    with pytest.raises(ValidationError, match=match):
+        adapter.update(z, y, dims=dims)
+    assert adapter.n_updates_ == 0
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"obs_var": -1.0}, "non-negative"),
+        ({"obs_var": [0.1, 0.2]}, "3 entries"),
+        ({"obs_var": np.nan}, "finite"),
+        ({"phase_estimation": True, "duration": 0.0}, "duration"),
+        ({"phase_estimation": True, "speeds": [1.0, -2.0]}, "speeds"),
+    ],
+)
+def test_bad_adapter_arguments(promp3, kwargs, match) -> None:
+    with pytest.raises(ValidationError, match=match):
+        OnlineAdapter(promp3, **kwargs)
+
+
+def test_adapter_needs_a_fitted_promp() -> None:
+    with pytest.raises(ValidationError, match="fitted ProMP"):
+        OnlineAdapter(ProMP())
+    with pytest.raises(ValidationError, match="phase_estimation"):
+        OnlineAdapter(ProMP(n_basis=4).fit(_demos(3, 20, 1, 0))).phase_at(0.1)
+
+
+def test_negative_time_with_phase_estimation(promp3) -> None:
+    with pytest.raises(ValidationError, match=">= 0"):
+        OnlineAdapter(promp3, phase_estimation=True).update(-0.1, [0.0, 0.0, 0.0])
+
+
+# ------------------------------------------------------------------ avoid_obstacles
+def _clearance(promp: ProMP, centers, radii, margin, z=200) -> float:
+    c = np.atleast_2d(centers)
+    p = promp.mean(z)[:, : c.shape[1]]
+    return float((np.linalg.norm(p[:, None] - c[None], axis=2) - (np.asarray(radii) + margin)).min())
+
+
+def test_avoidance_keeps_the_clearance_and_stays_close(promp2d) -> None:
+    centers, radii = [[0.5, 0.4], [0.2, 0.2]], [0.08, 0.05]
+    adapted, info = avoid_obstacles(promp2d, centers, radii, margin=0.02, return_info=True)
+    assert _clearance(promp2d, centers, radii, 0.02) < 0  # the original collides
+    assert _clearance(adapted, centers, radii, 0.02) >= 0
+    assert info["min_clearance"] >= 0
+    np.testing.assert_array_equal(adapted.weight_cov_, promp2d.weight_cov_)
+    diff = adapted.weight_mean_ - promp2d.weight_mean_
+    assert info["mahalanobis"] == pytest.approx(np.sqrt(diff @ np.linalg.solve(promp2d.weight_cov_, diff)), rel=1e-6)
+
+
+def test_avoidance_matches_the_closed_form_for_one_active_constraint() -> None:
+    promp = ProMP(n_basis=6).fit(_demos(10, 50, 1, 3))
+    z = np.array([0.5])
+    level = float(promp.mean(z)[0, 0])
+    adapted = avoid_obstacles(promp, [level - 0.05], 0.1, z=z)  # push up to level - 0.05 + 0.1
+    phi = promp.basis_(z)[0]
+    mu, sigma = promp.weight_mean_, promp.weight_cov_
+    target = level + 0.05
+    expected = mu + sigma @ phi * (target - phi @ mu) / (phi @ sigma @ phi)
+    np.testing.assert_allclose(adapted.weight_mean_, expected, atol=1e-6)
+
+
+def test_clear_mean_is_returned_unchanged(promp2d) -> None:
+    adapted = avoid_obstacles(promp2d, [5.0, 5.0], 0.1)
+    np.testing.assert_array_equal(adapted.weight_mean_, promp2d.weight_mean_)
+
+
+def test_pinned_trajectory_inside_an_obstacle_is_infeasible(promp2d) -> None:
+    pinned = promp2d.condition([0.5], [[0.5, 0.4]], var=0.0)
+    with pytest.raises(InfeasibleError, match="infeasible"):
+        avoid_obstacles(pinned, [0.5, 0.4], 0.05, z=np.linspace(0.0, 1.0, 201))  # phase 0.5 is checked
+
+
+def test_one_dimensional_interval_around_a_pinned_point_is_infeasible() -> None:
+    promp = ProMP(n_basis=6).fit(_demos(10, 50, 1, 3)).condition([0.5], [0.2], var=0.0)
+    with pytest.raises(InfeasibleError):
+        avoid_obstacles(promp, [0.25], 0.1, z=[0.2, 0.5, 0.8])
+    adapted = avoid_obstacles(promp, [0.25], 0.1, z=[0.2, 0.8])  # not checked at the pinned phase
+    assert _clearance(adapted, [[0.25]], [0.1], 0.0, z=[0.2, 0.8]) >= 0
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    centers=st.lists(st.tuples(st.floats(-0.2, 1.2), st.floats(-0.3, 0.7)), min_size=1, max_size=4),
+    radii=st.lists(st.floats(0.0, 0.2), min_size=4, max_size=4),
+    margin=st.floats(0.0, 0.05),
+)
+def test_random_obstacles_are_cleared_or_reported(promp2d, centers, radii, margin) -> None:
+    radii = radii[: len(centers)]
+    try:
+        adapted = avoid_obstacles(promp2d, centers, radii, margin=margin, z=100)
+    except InfeasibleError:
+        return
+    assert _clearance(adapted, centers, radii, margin, z=100) >= 0
+
+
+def test_avoidance_does_not_modify_inputs(promp2d) -> None:
+    centers, radii = np.array([[0.5, 0.4]]), np.array([0.1])
+    mean0 = promp2d.weight_mean_.copy()
+    avoid_obstacles(promp2d, centers, radii)
+    np.testing.assert_array_equal(centers, [[0.5, 0.4]])
+    np.testing.assert_array_equal(radii, [0.1])
+    np.testing.assert_array_equal(promp2d.weight_mean_, mean0)
+
+
+@pytest.mark.parametrize(
+    "centers, radii, kwargs, match",
+    [
+        ([0.5, 0.4], -0.1, {}, "radii must be non-negative"),
+        ([0.5, 0.4, 0.1], 0.1, {}, "at most 2"),
+        ([[0.5, 0.4], [0.1, 0.1]], [0.1, 0.1, 0.1], {}, "one entry per obstacle"),
+        ([np.nan, 0.4], 0.1, {}, "centers must be finite"),
+        ([0.5, 0.4], 0.1, {"margin": -1.0}, "margin"),
+        ([0.5, 0.4], 0.1, {"z": [0.5, 2.0]}, r"\[0, 1\]"),
+        ([0.5, 0.4], 0.1, {"max_iter": 0}, "max_iter"),
+        (np.zeros((0, 2)), 0.1, {}, "at least one obstacle"),
+    ],
+)
+def test_bad_obstacles(promp2d, centers, radii, kwargs, match) -> None:
+    with pytest.raises(ValidationError, match=match):
+        avoid_obstacles(promp2d, centers, radii, **kwargs)
+
+
+def test_avoidance_needs_a_fitted_promp() -> None:
+    with pytest.raises(ValidationError, match="fitted ProMP"):
+        avoid_obstacles("model", [0.0], 1.0)
