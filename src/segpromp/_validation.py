@@ -112,8 +112,8 @@ def check_times(t: Any, n_steps: int, name: str = "t") -> np.ndarray:
     if n_steps > 1 and np.any(np.diff(times) <= 0):
         first = int(np.argmax(np.diff(times) <= 0))
         raise ValidationError(
-            f"{name} must be strictly increasing, but {name}[{first + 1}]={times[first + 1]!r} "
-            f"<= {name}[{first}]={times[first]!r}"
+            f"{name} must be strictly increasing, but {name}[{first + 1}]={float(times[first + 1])} "
+            f"<= {name}[{first}]={float(times[first])}"
         )
     return times
 
@@ -139,7 +139,7 @@ def check_phase(z: Any, name: str = "z") -> np.ndarray:
         raise ValidationError(f"{name} must contain at least one phase, got an empty array")
     if np.any(phases < 0.0) or np.any(phases > 1.0):
         raise ValidationError(
-            f"{name} must lie in [0, 1], got values from {phases.min()!r} to {phases.max()!r}"
+            f"{name} must lie in [0, 1], got values from {float(phases.min())} to {float(phases.max())}"
         )
     return phases
 
@@ -321,7 +321,7 @@ def check_variance(var: Any, n_points: int, n_dims: int, name: str = "var") -> n
             f"({n_points}, {n_dims}, {n_dims}) or ({size}, {size}), got shape {v.shape}"
         )
     if np.any(diag < 0):
-        raise ValidationError(f"{name} must be non-negative, got a minimum of {diag.min()!r}")
+        raise ValidationError(f"{name} must be non-negative, got a minimum of {float(diag.min())}")
     return np.diag(diag)
 
 
@@ -331,5 +331,5 @@ def _check_psd(cov: np.ndarray, name: str) -> np.ndarray:
     cov = 0.5 * (cov + cov.T)
     smallest = np.linalg.eigvalsh(cov)[0] if cov.size else 0.0
     if smallest < -1e-10 * max(1.0, float(np.abs(cov).max())):
-        raise ValidationError(f"{name} must be positive semi-definite, got an eigenvalue of {smallest!r}")
+        raise ValidationError(f"{name} must be positive semi-definite, got an eigenvalue of {float(smallest)}")
     return cov

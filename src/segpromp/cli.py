@@ -1,0 +1,260 @@
+"""The ``segpromp`` command: a thin argparse layer over the public API.
+
+Every error (missing or malformed file, bad option value) exits with status 2 and one
+line on stderr; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .exceptions import SegprompError
+
+__all__ = ["main"]
+
+
+class UsageError(Exception):
+    """A command-line usage error (reported in one line, exit status 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line instead of usage + message
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _via(text: str) -> tuple[float, list[float]]:
+    """Parse ``Z:Y[,Y...]``."""
+    try:
+        phase, values = text.split(":", 1)
+        return float(phase), [float(v) for v in values.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--via must look like Z:Y[,Y...] (e.g. 0.5:1.0,2.0), got {text!r}") from None
+
+
+def _at_least(minimum: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def _write_json(data: dict[str, Any], out: Path | None) -> None:
+    text = json.dumps(data, indent=2)
+    if out is None:
+        print(text)
+    else:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text + "\n")
+        print(f"wrote {out}", file=sys.stderr)
+
+
+# ---------------------------------------------------------------------------- commands
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from .experiment import format_table, run_paper_experiment
+
+    report = run_paper_experiment(args.out, seed=args.seed, verbose=not args.quiet)
+    print(format_table(report))
+    print(f"\nreport and figures written to {args.out}")
+    return 0
+
+
+def _cmd_generate(args: argparse.Namespace) -> int:
+    from .datasets import paper_trajectory
+    from .io import write_trajectory
+
+    t, y, truth = paper_trajectory(args.num_points, args.num_obstacles, args.noise, random_state=args.seed)
+    write_trajectory(args.out, y, t=t, columns=["y"])
+    truth_path = args.out.with_suffix(".truth.json")
+    truth_path.write_text(
+        json.dumps(
+            {
+                "change_points": truth.change_points.tolist(),
+                "windows": [list(w) for w in truth.windows],
+                "labels": truth.labels.tolist(),
+                "clean": truth.clean.tolist(),
+            }
+        )
+    )
+    print(f"wrote {args.out} and {truth_path}", file=sys.stderr)
+    return 0
+
+
+def _make_segmenter(method: str, n_states: int | None, seed: int | None) -> Any:
+    from . import segmentation
+
+    if method == "peaks":
+        return segmentation.PeakKMeansSegmenter(n_clusters=n_states or 3, random_state=seed)
+    if method == "spectral":
+        return segmentation.SpectralSegmenter(n_states=n_states, random_state=seed)
+    return segmentation.DeepSegmenter(n_states=n_states, random_state=seed)
+
+
+def _cmd_segment(args: argparse.Namespace) -> int:
+    from .io import read_trajectory
+
+    recording = read_trajectory(args.file)
+    segmenter = _make_segmenter(args.method, args.n_states, args.seed).fit(recording.y)
+    result = {
+        "file": str(args.file),
+        "method": args.method,
+        "n_steps": int(recording.y.shape[0]),
+        "change_points": np.asarray(segmenter.change_points_).tolist(),
+        "labels": np.asarray(segmenter.labels_).tolist(),
+        "segments": [list(map(int, s)) for s in segmenter.segments_],
+    }
+    _write_json(result, args.out)
+    return 0
+
+
+def _cmd_learn(args: argparse.Namespace) -> int:
+    from .io import read_trajectory
+    from .promp import ProMP
+
+    recordings = [read_trajectory(path) for path in args.files]
+    times = None if any(r.t is None for r in recordings) else [r.t for r in recordings]
+    model = ProMP(n_basis=args.n_basis).fit([r.y for r in recordings], t=times)
+    model.save(args.out)
+    print(f"learned a ProMP from {len(recordings)} demonstration(s), {model.n_dims_} dimension(s); wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def _cmd_condition(args: argparse.Namespace) -> int:
+    from .io import write_trajectory
+    from .promp import ProMP
+
+    model = ProMP.load(args.model)
+    for phase, values in args.via:
+        model = model.condition(phase, values, var=args.var)
+    z = np.linspace(0.0, 1.0, args.steps)
+    mean, std = model.mean(z), np.sqrt(model.var(z, noise=args.noise))
+    names = [f"mean{d}" for d in range(model.n_dims_)] + [f"std{d}" for d in range(model.n_dims_)]
+    if args.out is None:
+        print(",".join(["z", *names]))
+        for row in np.column_stack([z, mean, std]):
+            print(",".join(f"{v:.10g}" for v in row))
+    else:
+        write_trajectory(args.out, np.column_stack([mean, std]), t=z, columns=names)
+        print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from . import plotting
+    from .io import read_trajectory
+
+    if args.kind == "model":
+        from .promp import ProMP
+
+        model = ProMP.load(args.path)
+        fig = plotting.plot_promp(model, n_samples=args.samples, random_state=0)
+    else:
+        recording = read_trajectory(args.path)
+        change_points, labels, truth = [], None, None
+        if args.segmentation is not None:
+            segmentation = _read_json(args.segmentation)
+            change_points, labels = segmentation.get("change_points", []), segmentation.get("labels")
+        if args.truth is not None:
+            truth = _read_json(args.truth).get("change_points")
+        fig = plotting.plot_segmentation(recording.y, change_points, labels=labels, true_change_points=truth, t=recording.t)
+    plotting.save_figure(fig, args.out)
+    print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    from .exceptions import DataFileError
+
+    if not path.is_file():
+        raise DataFileError(f"file {str(path)!r} does not exist")
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise DataFileError(f"{str(path)!r} is not valid JSON: {exc}") from exc
+    if not isinstance(data, dict):
+        raise DataFileError(f"{str(path)!r} must hold a JSON object")
+    return data
+
+
+# ------------------------------------------------------------------------------ parser
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``segpromp`` command."""
+    parser = _Parser(prog="segpromp", description="Unsupervised segmentation and conditional ProMPs for robot motion.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__import__('segpromp').__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+
+    demo = commands.add_parser("demo", help="run the paper's experiment next to the segpromp pipeline")
+    demo.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder (default results/demo)")
+    demo.add_argument("--seed", type=int, default=0, help="random seed of the trajectory (default 0)")
+    demo.add_argument("--quiet", action="store_true", help="no progress display")
+    demo.set_defaults(run=_cmd_demo)
+
+    generate = commands.add_parser("generate", help="write a paper trajectory (Algorithm 2) and its ground truth")
+    generate.add_argument("--out", type=Path, required=True, help="trajectory file (.csv or .npz); truth goes to FILE.truth.json")
+    generate.add_argument("--seed", type=int, default=None)
+    generate.add_argument("--num-points", type=_at_least(2), default=1000)
+    generate.add_argument("--num-obstacles", type=_at_least(0), default=5)
+    generate.add_argument("--noise", type=float, default=0.1)
+    generate.set_defaults(run=_cmd_generate)
+
+    segment = commands.add_parser("segment", help="segment a recording into states")
+    segment.add_argument("file", type=Path, help="trajectory file (.csv or .npz)")
+    segment.add_argument("--method", choices=["peaks", "spectral", "deep"], default="spectral")
+    segment.add_argument("--n-states", type=_at_least(1), default=None, help="number of states (default: chosen by the method)")
+    segment.add_argument("--seed", type=int, default=0)
+    segment.add_argument("--out", type=Path, default=None, help="JSON output (default: stdout)")
+    segment.set_defaults(run=_cmd_segment)
+
+    learn = commands.add_parser("learn", help="learn one ProMP from demonstration files")
+    learn.add_argument("files", type=Path, nargs="+", help="one trajectory file per demonstration")
+    learn.add_argument("--n-basis", type=_at_least(1), default=20)
+    learn.add_argument("--out", type=Path, required=True, help="model file (.npz)")
+    learn.set_defaults(run=_cmd_learn)
+
+    condition = commands.add_parser("condition", help="condition a ProMP on via-points; print mean and std")
+    condition.add_argument("model", type=Path, help="model file written by `segpromp learn`")
+    condition.add_argument("--via", type=_via, action="append", default=[], metavar="Z:Y[,Y...]", help="via-point at phase Z (repeatable)")
+    condition.add_argument("--var", type=float, default=0.0, help="variance of each via-point (default 0)")
+    condition.add_argument("--steps", type=_at_least(2), default=100, help="number of output steps (default 100)")
+    condition.add_argument("--noise", action="store_true", help="include the observation noise in the std")
+    condition.add_argument("--out", type=Path, default=None, help="CSV output (default: stdout)")
+    condition.set_defaults(run=_cmd_condition)
+
+    plot = commands.add_parser("plot", help="plot a recording (optionally with a segmentation) or a model")
+    plot.add_argument("kind", choices=["recording", "model"])
+    plot.add_argument("path", type=Path, help="trajectory file or model file")
+    plot.add_argument("--segmentation", type=Path, default=None, help="JSON from `segpromp segment`")
+    plot.add_argument("--truth", type=Path, default=None, help="ground-truth JSON (FILE.truth.json)")
+    plot.add_argument("--samples", type=_at_least(0), default=5, help="sample trajectories drawn for a model")
+    plot.add_argument("--out", type=Path, required=True, help="PNG output")
+    plot.set_defaults(run=_cmd_plot)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return args.run(args)
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except (SegprompError, OSError, ImportError) as exc:
+        print(f"segpromp: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""The paper's experiment end to end, next to the project's pipeline (``segpromp demo``).
+
+1. generate a paper trajectory (Algorithm 2);
+2. the paper's baseline: one 10-basis ProMP over the whole trajectory (Algorithm 1 basis,
+   Moore-Penrose pseudoinverse) and the peaks + KMeans segmentation (Algorithm 3);
+3. the project: spectral segmentation (eq. 2) and a primitive library (one ProMP per state,
+   bases chosen by BIC, boundaries refined);
+4. errors, segmentation scores and run times into ``report.json``, the figures as PNG.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import plotting
+from ._progress import Stages
+from .basis import paper_basis
+from .datasets.synthetic import paper_trajectory
+from .library import PrimitiveLibrary
+from .segmentation import PeakKMeansSegmenter, SpectralSegmenter
+from .segmentation.metrics import covering, f1_score
+
+__all__ = ["run_paper_experiment", "format_table", "segment_band"]
+
+
+def segment_band(library: PrimitiveLibrary, y: np.ndarray) -> np.ndarray:
+    """Per-step predictive standard deviation of the library's reconstruction of ``y`` ``(T, D)``.
+
+    Each segment's state ProMP is conditioned on that segment's samples (observation
+    variance = the primitive's noise); the band is the posterior predictive with noise, eq. (4).
+    """
+    std = np.empty_like(y, dtype=float)
+    for inst in library.instances_:
+        model = library.primitives_[inst.state]
+        steps = inst.stop - inst.start
+        z = np.linspace(0.0, 1.0, steps)
+        posterior = model.condition(z, y[inst.start : inst.stop], var=np.tile(model.noise_var_, (steps, 1)))
+        std[inst.start : inst.stop] = np.sqrt(posterior.var(z, noise=True))
+    return std
+
+
+def _scores(true_cps: np.ndarray, cps: np.ndarray, n: int) -> dict[str, float]:
+    return {"covering": covering(true_cps, cps, n), "f1": f1_score(true_cps, cps, n)}
+
+
+def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, verbose: bool = True) -> dict[str, Any]:
+    """Run the experiment, write ``report.json`` and the figures to ``out_dir``; returns the report."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    stages = Stages(4, enabled=verbose)
+
+    stages.step(f"generating the paper trajectory (seed {seed})")
+    t, y, truth = paper_trajectory(random_state=seed)
+    n = len(y)
+
+    stages.step("paper baseline: 10-basis ProMP (pinv) and peaks + KMeans")
+    start = time.perf_counter()
+    phi = paper_basis(t, n_basis=10)
+    baseline_rec = phi @ (np.linalg.pinv(phi) @ y)
+    baseline_std = np.full(n, np.std(y - baseline_rec))
+    baseline_fit_s = time.perf_counter() - start
+    start = time.perf_counter()
+    peaks = PeakKMeansSegmenter(n_clusters=3, random_state=seed).fit(y)
+    peaks_s = time.perf_counter() - start
+
+    stages.step("segpromp: spectral segmentation (eq. 2) and the primitive library (one ProMP per state)")
+    start = time.perf_counter()
+    library = PrimitiveLibrary(segmenter=SpectralSegmenter(random_state=seed), random_state=seed).fit(y)
+    library_s = time.perf_counter() - start
+    spectral = library.segmenter_
+    ours_rec = library.reconstruct()
+    ours_std = segment_band(library, y[:, None])[:, 0]
+
+    stages.step(f"writing the report and figures to {out}")
+    mse = lambda a, b: float(np.mean((a - b) ** 2))  # noqa: E731
+    report = {
+        "experiment": "paper trajectory (Algorithm 2): sin(t), t in [0, 4π], 1000 points, noise 0.1, 5 obstacles",
+        "seed": seed,
+        "true_change_points": truth.change_points.tolist(),
+        "methods": {
+            "paper baseline": {
+                "reconstruction": "one ProMP, 10 Algorithm-1 bases over the whole trajectory, pinv weights",
+                "segmentation": "find_peaks(|y|, height=std(y)) + KMeans(3) (Algorithm 3)",
+                "mse_vs_noisy": mse(baseline_rec, y),
+                "mse_vs_clean": mse(baseline_rec, truth.clean),
+                **_scores(truth.change_points, peaks.change_points_, n),
+                "change_points": peaks.change_points_.tolist(),
+                "seconds": baseline_fit_s + peaks_s,
+            },
+            "segpromp": {
+                "reconstruction": "primitive library: one ProMP per state, bases by BIC " + json.dumps(library.n_basis_),
+                "segmentation": "SpectralSegmenter (eq. 2 on sliding-window features), boundaries refined by fit error",
+                "mse_vs_noisy": mse(ours_rec, y),
+                "mse_vs_clean": mse(ours_rec, truth.clean),
+                **_scores(truth.change_points, library.change_points_, n),
+                "segmenter_only": _scores(truth.change_points, spectral.change_points_, n),
+                "change_points": library.change_points_.tolist(),
+                "n_states": len(library.primitives_),
+                "seconds": library_s,
+            },
+        },
+    }
+    figures = {
+        "fig1_disturbances.png": plotting.plot_disturbances(t, y, truth),
+        "fig2_segmentation.png": plotting.plot_paper_segmentation(
+            t, y, peaks.peaks_, peaks.peak_labels_, peaks.change_points_,
+            library.change_points_, library.labels_, truth.change_points,
+        ),
+        "fig3_reconstruction.png": plotting.plot_reconstruction(
+            t, y, ours_rec, ours_std, clean=truth.clean,
+            title="Fig. 3 — original vs reconstructed (segpromp primitive library, ±2σ predictive band)",
+        ),
+        "fig3_baseline_reconstruction.png": plotting.plot_reconstruction(
+            t, y, baseline_rec, baseline_std, clean=truth.clean,
+            title="Fig. 3 (paper baseline) — single 10-basis ProMP, ±2σ residual band",
+        ),
+        "comparison.png": plotting.plot_reconstruction_comparison(
+            t, truth.clean, {"paper baseline (10 bases)": baseline_rec, "segpromp library": ours_rec}
+        ),
+    }
+    report["figures"] = [str(plotting.save_figure(fig, out / name)) for name, fig in figures.items()]
+    (out / "report.json").write_text(json.dumps(report, indent=2))
+    return report
+
+
+def format_table(report: dict[str, Any]) -> str:
+    """The report's methods as a fixed-width table."""
+    columns = ["mse_vs_noisy", "mse_vs_clean", "covering", "f1", "seconds"]
+    lines = [f"{'method':<16}" + "".join(f"{c:>14}" for c in columns)]
+    for name, row in report["methods"].items():
+        lines.append(f"{name:<16}" + "".join(f"{row[c]:>14.4f}" for c in columns))
+    return "\n".join(lines)
