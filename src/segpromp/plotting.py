@@ -16,6 +16,10 @@ from ._optional import require
 
 __all__ = [
     "save_figure",
+    "plot_promp",
+    "plot_adaptation",
+    "animate_adaptation",
+    "plot_avoidance",
     "plot_disturbances",
     "plot_paper_segmentation",
     "plot_reconstruction",
@@ -147,5 +151,206 @@ def plot_reconstruction_comparison(t: Any, clean: Any, reconstructions: dict[str
     bottom.axhline(0, color="k", lw=0.5)
     bottom.set_xlabel("t [rad]")
     bottom.set_ylabel("error")
+    fig.tight_layout()
+    return fig
+
+
+def _band(ax: Any, z: np.ndarray, mean: np.ndarray, std: np.ndarray, color: Any, label: str, alpha: float = 0.2) -> None:
+    ax.fill_between(z, mean - 2 * std, mean + 2 * std, color=color, alpha=alpha, lw=0, label=f"{label} ±2σ")
+    ax.plot(z, mean, color=color, lw=1.8, label=f"{label} mean")
+
+
+def plot_promp(
+    promp: Any,
+    z: Any = 200,
+    n_samples: int = 0,
+    noise: bool = False,
+    ax: Any = None,
+    label: str = "ProMP",
+    random_state: Any = 0,
+) -> Any:
+    """A ProMP over phase: mean ± 2σ per dimension (paper eq. 4), optionally with sample trajectories.
+
+    ``noise=True`` includes the observation noise ε in the band and the samples.
+    """
+    from ._validation import check_phase
+
+    fig, ax = _new_axes(ax)
+    phases = check_phase(z)
+    mean, std = promp.mean(phases), np.sqrt(promp.var(phases, noise=noise))
+    samples = promp.sample(n_samples, phases, random_state=random_state, noise=noise) if n_samples else None
+    for d in range(mean.shape[1]):
+        name = label if mean.shape[1] == 1 else f"{label} dim {d}"
+        _band(ax, phases, mean[:, d], std[:, d], f"C{d}", name)
+        if samples is not None:
+            ax.plot(phases, samples[:, :, d].T, color=f"C{d}", lw=0.6, alpha=0.5)
+    ax.set_xlabel("phase z")
+    ax.set_ylabel("value")
+    ax.legend(loc="best", fontsize="small")
+    return fig
+
+
+def _draw_adaptation(ax: Any, z: np.ndarray, executed: np.ndarray, n_observed: int, prior: tuple[np.ndarray, np.ndarray], posterior: tuple[np.ndarray, np.ndarray], truth: np.ndarray | None) -> None:
+    ax.clear()
+    _band(ax, z, prior[0], prior[1], "0.5", "prior", alpha=0.15)
+    _band(ax, z, posterior[0], posterior[1], "C1", "adapted")
+    if truth is not None:
+        ax.plot(z, truth, color="k", lw=0.8, ls="--", label="true execution")
+    ax.plot(z[:n_observed], executed[:n_observed], ".", color="C0", ms=2, label="observed")
+    ax.axvline(z[max(n_observed - 1, 0)], color="C0", lw=0.8)
+    ax.set_xlabel("phase z")
+    ax.set_ylabel("value")
+    ax.set_title(f"online adaptation: {n_observed} of {len(z)} steps observed")
+    ax.legend(loc="upper right", fontsize="small")
+
+
+def plot_adaptation(
+    z: Any,
+    executed: Any,
+    n_observed: int,
+    prior: tuple[Any, Any],
+    posterior: tuple[Any, Any],
+    truth: Any = None,
+    ax: Any = None,
+) -> Any:
+    """One frame of the dynamic trajectory visualisation: the part of the execution observed so
+    far, the prior prediction and the adapted prediction (``(mean, std)`` pairs of ``(T,)``
+    arrays) with their ±2σ bands, and optionally the true execution."""
+    fig, ax = _new_axes(ax)
+    _draw_adaptation(
+        ax,
+        np.asarray(z),
+        np.asarray(executed),
+        int(n_observed),
+        (np.asarray(prior[0]), np.asarray(prior[1])),
+        (np.asarray(posterior[0]), np.asarray(posterior[1])),
+        None if truth is None else np.asarray(truth),
+    )
+    return fig
+
+
+def animate_adaptation(
+    z: Any,
+    executed: Any,
+    frames: list[tuple[int, Any, Any]],
+    path: str | Path,
+    prior: tuple[Any, Any],
+    truth: Any = None,
+    fps: int = 8,
+) -> Path:
+    """Write the dynamic trajectory visualisation as an animated GIF (pillow).
+
+    ``frames`` is a list of ``(n_observed, mean, std)``: after ``n_observed`` steps, the adapted
+    prediction over all phases ``z``. Returns the path written.
+    """
+    plt = _pyplot()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    require("PIL", "plot", "Writing GIF animations")
+    z, executed = np.asarray(z), np.asarray(executed)
+    prior_arrays = (np.asarray(prior[0]), np.asarray(prior[1]))
+    truth_array = None if truth is None else np.asarray(truth)
+    low = min(executed.min(), (prior_arrays[0] - 2 * prior_arrays[1]).min())
+    high = max(executed.max(), (prior_arrays[0] + 2 * prior_arrays[1]).max())
+    fig, ax = plt.subplots(figsize=(8, 4))
+
+    def draw(index: int) -> list[Any]:
+        n_observed, mean, std = frames[index]
+        _draw_adaptation(ax, z, executed, n_observed, prior_arrays, (np.asarray(mean), np.asarray(std)), truth_array)
+        ax.set_ylim(low - 0.1 * (high - low), high + 0.1 * (high - low))
+        return []
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    FuncAnimation(fig, draw, frames=len(frames), blit=False).save(path, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return path
+
+
+def plot_avoidance(
+    original: Any,
+    adapted: Any,
+    centers: Any,
+    radii: Any,
+    margin: float = 0.0,
+    z: Any = 200,
+    ax: Any = None,
+) -> Any:
+    """Obstacle avoidance: original and adapted mean with their ±2σ bands, and the obstacles.
+
+    2-D (and higher) models are drawn in the plane of the first two dimensions, the bands as
+    2σ ellipses at a few phases; 1-D models over phase, the obstacles as intervals.
+    """
+    from ._validation import check_phase
+
+    fig, ax = _new_axes(ax, figsize=(6, 5))
+    from matplotlib.patches import Circle, Ellipse
+
+    phases = check_phase(z)
+    c = np.atleast_2d(np.asarray(centers, dtype=float))
+    r = np.broadcast_to(np.asarray(radii, dtype=float), (c.shape[0],))
+    models = [(original, "0.4", "original"), (adapted, "C1", "adapted")]
+    if c.shape[1] == 1:
+        for model, color, name in models:
+            _band(ax, phases, model.mean(phases)[:, 0], np.sqrt(model.var(phases)[:, 0]), color, name)
+        for index, (center, radius) in enumerate(zip(c[:, 0], r)):
+            ax.axhspan(center - radius, center + radius, color="C3", alpha=0.3, label="obstacle" if index == 0 else None)
+            if margin > 0:
+                ax.axhspan(center - radius - margin, center + radius + margin, color="C3", alpha=0.1)
+        ax.set_xlabel("phase z")
+        ax.set_ylabel("value")
+    else:
+        marks = np.linspace(0, len(phases) - 1, 15).astype(int)
+        for model, color, name in models:
+            mean, cov = model.mean(phases), model.cov(phases)
+            ax.plot(mean[:, 0], mean[:, 1], color=color, lw=1.8, label=f"{name} mean")
+            for count, i in enumerate(marks):
+                evals, evecs = np.linalg.eigh(cov[i, :2, :2])
+                angle = np.degrees(np.arctan2(evecs[1, 1], evecs[0, 1]))
+                width, height = 4 * np.sqrt(np.maximum(evals[::-1], 0))
+                ax.add_patch(Ellipse(mean[i, :2], width, height, angle=angle, color=color, alpha=0.15, lw=0,
+                                     label=f"{name} ±2σ" if count == 0 else None))
+        for index, (center, radius) in enumerate(zip(c, r)):
+            ax.add_patch(Circle(center[:2], radius, color="C3", alpha=0.4, label="obstacle" if index == 0 else None))
+            if margin > 0:
+                ax.add_patch(Circle(center[:2], radius + margin, color="C3", alpha=0.1, lw=0))
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.autoscale_view()
+        ax.set_xlabel("dimension 0")
+        ax.set_ylabel("dimension 1")
+    ax.legend(loc="best", fontsize="small")
+    return fig
+
+
+def plot_conditioning(
+    prior: Any,
+    posterior: Any,
+    demos: list[Any] | None = None,
+    phases: list[Any] | None = None,
+    via_z: Any = None,
+    via_y: Any = None,
+    z: Any = 200,
+    names: list[str] | None = None,
+) -> Any:
+    """Prior and conditioned ProMP, one panel per dimension: demonstrations, both ±2σ bands, via-points."""
+    from ._validation import check_phase
+
+    plt = _pyplot()
+    phase = check_phase(z)
+    n_dims = prior.n_dims_
+    fig, axes = plt.subplots(n_dims, 1, figsize=(9, 2.8 * n_dims), sharex=True, squeeze=False)
+    prior_mean, prior_std = prior.mean(phase), np.sqrt(prior.var(phase))
+    post_mean, post_std = posterior.mean(phase), np.sqrt(posterior.var(phase))
+    for d, ax in enumerate(axes[:, 0]):
+        for index, demo in enumerate(demos or []):
+            demo_z = np.linspace(0, 1, len(demo)) if phases is None else np.asarray(phases[index])
+            ax.plot(demo_z, np.asarray(demo)[:, d], color="0.7", lw=0.7, label="demonstrations" if index == 0 else None)
+        _band(ax, phase, prior_mean[:, d], prior_std[:, d], "C0", "prior", alpha=0.15)
+        _band(ax, phase, post_mean[:, d], post_std[:, d], "C3", "conditioned", alpha=0.25)
+        if via_z is not None:
+            ax.scatter(np.atleast_1d(via_z), np.atleast_2d(via_y)[:, d], color="k", marker="x", s=60, zorder=4, label="via-points")
+        ax.set_ylabel(names[d] if names else f"dim {d}")
+    axes[0, 0].legend(loc="best", fontsize="small", ncol=2)
+    axes[-1, 0].set_xlabel("phase z")
     fig.tight_layout()
     return fig
