@@ -103,6 +103,17 @@ def test_phase_estimation_recovers_the_speed() -> None:
     assert err_est < 0.5 * err_assumed
 
 
+def test_phase_estimation_with_one_speed_equals_plain_updates(promp3) -> None:
+    timed = OnlineAdapter(promp3, obs_var=0.01, phase_estimation=True, duration=2.0, speeds=[1.0])
+    plain = OnlineAdapter(promp3, obs_var=0.01)
+    for t in np.linspace(0.0, 1.0, 10):
+        timed.update(t, [0.1, 0.2], dims=[2, 0])
+        plain.update(t / 2.0, [0.1, 0.2], dims=[2, 0])
+    np.testing.assert_allclose(timed.promp.weight_mean_, plain.promp.weight_mean_, atol=1e-12)
+    np.testing.assert_allclose(timed.promp.weight_cov_, plain.promp.weight_cov_, atol=1e-12)
+    assert timed.n_updates_ == 10 and timed.speed_ == 1.0
+
+
 @pytest.mark.parametrize(
     "z, y, dims, match",
     [
@@ -110,6 +121,7 @@ def test_phase_estimation_recovers_the_speed() -> None:
         (1.5, [0.0, 0.0, 0.0], None, r"\[0, 1\]"),
         (float("nan"), [0.0, 0.0, 0.0], None, r"\[0, 1\]"),
         ("x", [0.0, 0.0, 0.0], None, "real number"),
+        (0.5, ["a", "b", "c"], None, "numeric"),
         (0.5, [0.0, 0.0], None, "3 value"),
         (0.5, [0.0], [5], "dims"),
         (0.5, [0.0, 1.0], [1, 1], "repeat"),
@@ -243,3 +255,61 @@ def test_bad_obstacles(promp2d, centers, radii, kwargs, match) -> None:
 def test_avoidance_needs_a_fitted_promp() -> None:
     with pytest.raises(ValidationError, match="fitted ProMP"):
         avoid_obstacles("model", [0.0], 1.0)
+
+
+# ------------------------------------------------------------------ demo and figures
+def test_built_in_adaptation_demo_tracks_the_disturbance(tmp_path) -> None:
+    from segpromp.adapt_demo import run_adapt_demo
+
+    summary = run_adapt_demo(out_dir=tmp_path, verbose=False)
+    assert summary["improvement"] >= 2.0
+    assert (tmp_path / "adapt.png").stat().st_size > 0
+    assert (tmp_path / "adapt_summary.json").exists()
+    assert summary["gif"] is None
+
+
+def test_adaptation_demo_on_a_model_file_writes_a_gif(tmp_path, promp3) -> None:
+    from PIL import Image
+
+    from segpromp.adapt_demo import run_adapt_demo
+
+    path = promp3.save(tmp_path / "model.npz")
+    summary = run_adapt_demo(path, out_dir=tmp_path / "out", animate=tmp_path / "a.gif", verbose=False, n_frames=3)
+    assert summary["n_dims"] == 3 and summary["source"] == str(path)
+    with Image.open(tmp_path / "a.gif") as gif:
+        assert gif.n_frames == 3
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"model": "missing.npz"}, "does not exist"),
+        ({"model": 3}, "model must be"),
+        ({"observed_fraction": 1.0}, "observed_fraction"),
+    ],
+)
+def test_adaptation_demo_bad_arguments(tmp_path, kwargs, match) -> None:
+    from segpromp.adapt_demo import run_adapt_demo
+
+    with pytest.raises(ValueError, match=match):
+        run_adapt_demo(out_dir=tmp_path, verbose=False, **kwargs)
+
+
+def test_disturbed_paper_trajectory_scales_from_the_onset() -> None:
+    from segpromp.adapt_demo import disturbed_paper_trajectory
+
+    t, y, clean = disturbed_paper_trajectory(100, onset=0.3, factor=-0.5, noise_level=0.0, random_state=0)
+    np.testing.assert_allclose(clean[:30], np.sin(t[:30]))
+    np.testing.assert_allclose(clean[30:], -0.5 * np.sin(t[30:]))
+    np.testing.assert_array_equal(y, clean)
+
+
+@pytest.mark.parametrize("one_dim", [False, True])
+def test_plot_avoidance(promp2d, one_dim) -> None:
+    from segpromp.plotting import plot_avoidance
+
+    model = ProMP(n_basis=6).fit(_demos(10, 50, 1, 3)) if one_dim else promp2d
+    centers, radii = ([[0.9]], [0.1]) if one_dim else ([[0.5, 0.4]], [0.08])
+    adapted = avoid_obstacles(model, centers, radii, margin=0.01)
+    fig = plot_avoidance(model, adapted, centers, radii, margin=0.01)
+    assert fig.axes and fig.axes[0].get_legend() is not None

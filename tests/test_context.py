@@ -154,3 +154,12 @@ def test_bad_contexts_at_prediction(gp_model, context, match) -> None:
 def test_predict_before_fit() -> None:
     with pytest.raises(ValidationError, match="not fitted"):
         ContextualProMP().predict([0.0])
+
+
+def test_plot_promp_of_a_prediction(gp_model) -> None:
+    from segpromp.plotting import plot_promp
+
+    fig = plot_promp(gp_model.predict([0.3]), z=50, n_samples=3, noise=True)
+    axis = fig.axes[0]
+    assert len(axis.lines) == 2 + 2 * 3  # one mean per dimension, three samples each
+    assert axis.get_legend() is not None

@@ -184,7 +184,10 @@ class OnlineAdapter:
             z = float(z)
         except (TypeError, ValueError) as exc:
             raise ValidationError(f"z must be a real number, got {z!r}") from exc
-        y = np.asarray(y, dtype=np.float64).reshape(-1)
+        try:
+            y = np.asarray(y, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise ValidationError(f"y must be numeric, got {y!r}") from exc
         sel = None if dims is None else check_dims(dims, self._D)
         width = self._D if sel is None else sel.size
         if y.size != width:
