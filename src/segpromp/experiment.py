@@ -5,7 +5,9 @@
    Moore-Penrose pseudoinverse) and the peaks + KMeans segmentation (Algorithm 3);
 3. the project: spectral segmentation (eq. 2) and a primitive library (one ProMP per state,
    bases chosen by BIC, boundaries refined);
-4. errors, segmentation scores and run times into ``report.json``, the figures as PNG.
+4. beyond the paper: a ProMP learned from seven real LASA demonstrations, conditioned on
+   a start and a via-point (needs ``segpromp[data]``; skipped with a note otherwise);
+5. errors, segmentation scores and run times into ``report.json``, the figures as PNG.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from ._progress import Stages
 from .basis import paper_basis
 from .datasets.synthetic import paper_trajectory
 from .library import PrimitiveLibrary
+from .promp import ProMP
 from .segmentation import PeakKMeansSegmenter, SpectralSegmenter
 from .segmentation.metrics import covering, f1_score
 
@@ -44,6 +47,36 @@ def segment_band(library: PrimitiveLibrary, y: np.ndarray) -> np.ndarray:
     return std
 
 
+def lasa_conditioning(shape: str = "GShape") -> tuple[dict[str, Any], Any]:
+    """Learn a ProMP from the LASA ``shape`` demonstrations and condition it on a new start and a via-point.
+
+    Returns the summary and the figure.
+    """
+    from .datasets import load_lasa
+
+    demos, times = load_lasa(shape)
+    start = time.perf_counter()
+    prior = ProMP(n_basis=20).fit(demos, t=times)
+    spread = np.sqrt(prior.var(np.array([0.0, 0.5])))
+    via_z = np.array([0.0, 0.5])
+    via_y = prior.mean(via_z) + np.array([[2.0, -2.0], [-2.0, 2.0]]) * spread  # 2σ away from the demonstrations
+    posterior = prior.condition(via_z, via_y, var=0.0)
+    seconds = time.perf_counter() - start
+    reached = float(np.abs(posterior.mean(via_z) - via_y).max())
+    summary = {
+        "data": f"LASA {shape}: {len(demos)} demonstrations of {demos[0].shape[0]} steps, 2-D",
+        "model": "ProMP, 20 bases per dimension, full weight covariance",
+        "via_points": {"z": via_z.tolist(), "y": via_y.tolist()},
+        "max_error_at_via_points": reached,
+        "posterior_std_at_via_points": np.sqrt(posterior.var(via_z)).tolist(),
+        "seconds": seconds,
+    }
+    figure = plotting.plot_conditioning(prior, posterior, demos, [np.linspace(0, 1, len(d)) for d in demos], via_z, via_y, names=["x [mm]", "y [mm]"])
+    figure.suptitle(f"Beyond the paper: ProMP from {len(demos)} real LASA '{shape}' demonstrations, conditioned on a new start and via-point", fontsize=10)
+    figure.tight_layout()
+    return summary, figure
+
+
 def _scores(true_cps: np.ndarray, cps: np.ndarray, n: int) -> dict[str, float]:
     return {"covering": covering(true_cps, cps, n), "f1": f1_score(true_cps, cps, n)}
 
@@ -52,7 +85,7 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
     """Run the experiment, write ``report.json`` and the figures to ``out_dir``; returns the report."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stages = Stages(4, enabled=verbose)
+    stages = Stages(5, enabled=verbose)
 
     stages.step(f"generating the paper trajectory (seed {seed})")
     t, y, truth = paper_trajectory(random_state=seed)
@@ -75,6 +108,12 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
     spectral = library.segmenter_
     ours_rec = library.reconstruct()
     ours_std = segment_band(library, y[:, None])[:, 0]
+
+    stages.step("beyond the paper: conditioning a ProMP learned from real LASA demonstrations")
+    try:
+        lasa_summary, lasa_figure = lasa_conditioning()
+    except ImportError as exc:
+        lasa_summary, lasa_figure = {"skipped": str(exc)}, None
 
     stages.step(f"writing the report and figures to {out}")
     mse = lambda a, b: float(np.mean((a - b) ** 2))  # noqa: E731
@@ -123,6 +162,9 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
             t, truth.clean, {"paper baseline (10 bases)": baseline_rec, "segpromp library": ours_rec}
         ),
     }
+    report["beyond_the_paper"] = {"lasa_conditioning": lasa_summary}
+    if lasa_figure is not None:
+        figures["lasa_conditioning.png"] = lasa_figure
     report["figures"] = [str(plotting.save_figure(fig, out / name)) for name, fig in figures.items()]
     (out / "report.json").write_text(json.dumps(report, indent=2))
     return report

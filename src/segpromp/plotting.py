@@ -24,6 +24,7 @@ __all__ = [
     "plot_paper_segmentation",
     "plot_reconstruction",
     "plot_reconstruction_comparison",
+    "plot_conditioning",
 ]
 
 
