@@ -163,3 +163,45 @@ def test_plot_promp_of_a_prediction(gp_model) -> None:
     axis = fig.axes[0]
     assert len(axis.lines) == 2 + 2 * 3  # one mean per dimension, three samples each
     assert axis.get_legend() is not None
+
+
+@pytest.mark.parametrize("method", ["gp", "linear"])
+def test_save_load_round_trip(tmp_path, task, gp_model, method) -> None:
+    c, _, Y = task
+    model = gp_model if method == "gp" else ContextualProMP(n_basis=8, method="linear").fit(Y, c)
+    loaded = ContextualProMP.load(model.save(tmp_path / "ctx.npz"))
+    for query in ([0.1], [0.77], [3.0]):
+        np.testing.assert_allclose(loaded.predict(query).weight_mean_, model.predict(query).weight_mean_, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(loaded.predict(query).weight_cov_, model.predict(query).weight_cov_, rtol=1e-12, atol=1e-12)
+    assert loaded.get_params() == {**model.get_params(), "random_state": model.random_state}
+
+
+def test_save_refuses_a_custom_kernel(tmp_path, task) -> None:
+    from sklearn.gaussian_process.kernels import RBF
+
+    c, _, Y = task
+    model = ContextualProMP(n_basis=5, kernel=RBF(), n_components=2).fit(Y, c)
+    with pytest.raises(ValidationError, match="kernel"):
+        model.save(tmp_path / "ctx.npz")
+
+
+def test_load_refuses_other_files(tmp_path, task) -> None:
+    from segpromp.exceptions import ModelFileError
+
+    c, _, Y = task
+    path = ProMP(n_basis=5).fit(Y).save(tmp_path / "promp.npz")
+    with pytest.raises(ModelFileError, match="expected 'ContextualProMP'"):
+        ContextualProMP.load(path)
+    with pytest.raises(ModelFileError, match="does not exist"):
+        ContextualProMP.load(tmp_path / "missing.npz")
+
+
+def test_load_refuses_a_corrupted_file(tmp_path, gp_model) -> None:
+    from segpromp import io
+    from segpromp.exceptions import ModelFileError
+
+    params, arrays = io.load_model(gp_model.save(tmp_path / "ctx.npz"), "ContextualProMP")
+    arrays["contexts"] = arrays["contexts"][:3]
+    io.save_model(tmp_path / "bad.npz", "ContextualProMP", params, arrays)
+    with pytest.raises(ModelFileError, match="corrupted"):
+        ContextualProMP.load(tmp_path / "bad.npz")

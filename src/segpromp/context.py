@@ -12,14 +12,17 @@ from __future__ import annotations
 
 import warnings
 from numbers import Integral, Real
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy import linalg
 from sklearn.base import BaseEstimator
 
+from . import io
 from ._validation import check_finite_array, check_int, check_random_state, check_real
-from .exceptions import ValidationError
+from .basis import GaussianBasis
+from .exceptions import ModelFileError, ValidationError
 from .promp import ProMP
 
 __all__ = ["ContextualProMP"]
@@ -103,6 +106,8 @@ class ContextualProMP(BaseEstimator):
         ``method="gp"``: their standard deviations (the whitening).
     weight_center_ : ndarray of shape (D*K,)
         Mean of the demonstration weights.
+    contexts_ : ndarray of shape (N, C)
+        The training contexts.
     residual_cov_ : ndarray of shape (D*K, D*K)
         ``method="gp"``: ``P⊥ Σ_w P⊥``, the covariance of the discarded directions.
     joint_mean_, joint_cov_ : ndarray
@@ -178,7 +183,19 @@ class ContextualProMP(BaseEstimator):
         if n_demos < 2:
             raise ValidationError(f"Y must hold at least 2 demonstrations to learn a context dependence, got {n_demos}")
 
+        return self._fit_from(promp, ctx, n_restarts, rng)
+
+    def _fit_from(
+        self,
+        promp: ProMP,
+        ctx: np.ndarray,
+        n_restarts: int,
+        rng: np.random.RandomState | None,
+        stored: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    ) -> ContextualProMP:
+        weights = promp.weights_
         self.promp_ = promp
+        self.contexts_ = ctx
         self.n_dims_ = promp.n_dims_
         self.n_contexts_ = ctx.shape[1]
         self.context_mean_ = ctx.mean(axis=0)
@@ -186,7 +203,7 @@ class ContextualProMP(BaseEstimator):
         self.context_scale_ = np.where(scale > 0, scale, 1.0)
         self.weight_center_ = weights.mean(axis=0)
         if self.method == "gp":
-            self._fit_gp(weights - self.weight_center_, self._standardize(ctx), n_restarts, rng)
+            self._fit_gp(weights - self.weight_center_, self._standardize(ctx), n_restarts, rng, stored)
         else:
             self._fit_linear(weights, ctx)
         return self
@@ -205,32 +222,46 @@ class ContextualProMP(BaseEstimator):
             return min(int(np.searchsorted(ratio, fraction * (1.0 - 1e-12))) + 1, rank)
         raise ValidationError(f"n_components must be an int >= 1 or a float in (0, 1], got {value!r}")
 
-    def _fit_gp(self, centred: np.ndarray, ctx: np.ndarray, n_restarts: int, rng: np.random.RandomState) -> None:
+    def _default_kernel(self, n_contexts: int) -> Any:
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+        return ConstantKernel(1.0, (1e-3, 1e3)) * RBF(
+            length_scale=np.ones(n_contexts), length_scale_bounds=(1e-2, 1e3)
+        ) + WhiteKernel(0.1, (1e-6, 1e1))
+
+    def _fit_gp(
+        self,
+        centred: np.ndarray,
+        ctx: np.ndarray,
+        n_restarts: int,
+        rng: np.random.RandomState | None,
+        stored: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+    ) -> None:
+        """Fit one GP per whitened component; ``stored`` = (components, scales, θ per component) skips the search."""
         from sklearn.base import clone
         from sklearn.exceptions import ConvergenceWarning
         from sklearn.gaussian_process import GaussianProcessRegressor
-        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
-        n_demos = centred.shape[0]
-        _, singular, vt = np.linalg.svd(centred, full_matrices=False)
-        n_kept = self._n_kept(singular)
-        if n_kept == 0:
-            raise ValidationError("Y must hold demonstrations that differ from each other; all weights are identical")
-        self.components_ = vt[:n_kept]
-        self.component_scale_ = singular[:n_kept] / np.sqrt(n_demos)
+        kernel = self._default_kernel(ctx.shape[1]) if self.kernel is None else self.kernel
+        if stored is None:
+            _, singular, vt = np.linalg.svd(centred, full_matrices=False)
+            n_kept = self._n_kept(singular)
+            if n_kept == 0:
+                raise ValidationError("Y must hold demonstrations that differ from each other; all weights are identical")
+            self.components_ = vt[:n_kept]
+            self.component_scale_ = singular[:n_kept] / np.sqrt(centred.shape[0])
+            kernels, optimizer = [clone(kernel) for _ in range(n_kept)], "fmin_l_bfgs_b"
+        else:
+            self.components_, self.component_scale_, thetas = stored
+            kernels, optimizer = [kernel.clone_with_theta(theta) for theta in thetas], None
         scores = centred @ self.components_.T / self.component_scale_  # whitened, unit variance
-        kernel = self.kernel
-        if kernel is None:
-            kernel = ConstantKernel(1.0, (1e-3, 1e3)) * RBF(
-                length_scale=np.ones(ctx.shape[1]), length_scale_bounds=(1e-2, 1e3)
-            ) + WhiteKernel(0.1, (1e-6, 1e1))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             self.gps_ = [
                 GaussianProcessRegressor(
-                    kernel=clone(kernel), normalize_y=False, n_restarts_optimizer=n_restarts, random_state=rng
+                    kernel=k, optimizer=optimizer, normalize_y=False, n_restarts_optimizer=n_restarts, random_state=rng
                 ).fit(ctx, scores[:, j])
-                for j in range(n_kept)
+                for j, k in enumerate(kernels)
             ]
         projector = np.eye(centred.shape[1]) - self.components_.T @ self.components_
         residual = projector @ self.promp_.weight_cov_ @ projector
@@ -307,3 +338,74 @@ class ContextualProMP(BaseEstimator):
         """
         mean, cov = self.predict_distribution(context)
         return self.promp_.with_distribution(mean, cov)
+
+    # ------------------------------------------------------------------- files
+    def save(self, path: str | Path) -> Path:
+        """Write the model to an ``.npz`` model file (no pickle; JSON header with the format version).
+
+        The file holds the demonstration weights and contexts, the ProMP's distribution and,
+        for ``method="gp"``, the components and each GP's hyperparameters θ_j, so that
+        :meth:`load` rebuilds the same predictions without optimising again. Only the default
+        kernel can be stored (a custom kernel object cannot be written without pickle).
+        """
+        self._check_fitted()
+        if self.kernel is not None:
+            raise ValidationError(
+                "kernel must be None (the default kernel) to save a ContextualProMP; "
+                f"a custom kernel cannot be stored without pickle, got {self.kernel!r}"
+            )
+        params = {name: value for name, value in self.get_params().items() if name != "kernel"}
+        seed = params["random_state"]
+        params["random_state"] = int(seed) if isinstance(seed, Integral) and not isinstance(seed, bool) else None
+        promp = self.promp_
+        arrays = {
+            "weights": promp.weights_,
+            "contexts": self.contexts_,
+            "weight_mean": promp.weight_mean_,
+            "weight_cov": promp.weight_cov_,
+            "noise_var": promp.noise_var_,
+            "n_demos": np.array(promp.n_demos_),
+        }
+        if self.method == "gp":
+            arrays["components"] = self.components_
+            arrays["component_scale"] = self.component_scale_
+            arrays["thetas"] = np.array([gp.kernel_.theta for gp in self.gps_])
+        return io.save_model(path, "ContextualProMP", params, arrays)
+
+    @classmethod
+    def load(cls, path: str | Path) -> ContextualProMP:
+        """Read a model written by :meth:`save`; predictions are those of the saved model."""
+        params, arrays = io.load_model(path, "ContextualProMP")
+        try:
+            model = cls(**params)
+            if model.method not in _METHODS:
+                raise ValueError(f"unknown method {model.method!r}")
+            promp = ProMP(
+                n_basis=model.n_basis,
+                width=model.width,
+                normalized=model.normalized,
+                reg=model.reg,
+                prior_strength=model.prior_strength,
+                prior_scale=model.prior_scale,
+            )
+            promp.basis_ = GaussianBasis(model.n_basis, model.width, model.normalized)
+            promp.weights_ = check_finite_array(arrays["weights"], "weights", ndim=2)
+            promp.weight_mean_ = check_finite_array(arrays["weight_mean"], "weight_mean", ndim=1)
+            promp.weight_cov_ = check_finite_array(arrays["weight_cov"], "weight_cov", ndim=2)
+            promp.noise_var_ = check_finite_array(arrays["noise_var"], "noise_var", ndim=1)
+            promp.n_demos_ = int(arrays["n_demos"])
+            promp.n_dims_ = promp.noise_var_.shape[0]
+            ctx = check_finite_array(arrays["contexts"], "contexts", ndim=2)
+            size = promp.n_dims_ * promp.basis_.n_basis
+            if promp.weights_.shape != (ctx.shape[0], size) or promp.weight_cov_.shape != (size, size):
+                raise ValueError("array shapes do not match")
+            stored = None
+            if model.method == "gp":
+                stored = (
+                    check_finite_array(arrays["components"], "components", ndim=2),
+                    check_finite_array(arrays["component_scale"], "component_scale", ndim=1),
+                    check_finite_array(arrays["thetas"], "thetas", ndim=2),
+                )
+            return model._fit_from(promp, ctx, 0, None, stored)
+        except (TypeError, KeyError, ValueError) as exc:
+            raise ModelFileError(f"{str(path)!r} is a corrupted ContextualProMP file: {exc}") from exc
