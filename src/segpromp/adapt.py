@@ -66,6 +66,8 @@ class OnlineAdapter:
 
     Attributes
     ----------
+    prior : ProMP
+        The ProMP given (never modified).
     n_updates_ : int
         Observations folded in since the last :meth:`reset`.
     speed_ : float
@@ -197,7 +199,7 @@ class OnlineAdapter:
         if self.phase_estimation:
             if not (z >= 0.0 and np.isfinite(z)):
                 raise ValidationError(f"z (a time, with phase_estimation) must be finite and >= 0, got {z!r}")
-            self._update_timed(z, y.copy(), sel)
+            self._update_timed(z, y, sel)
             return self
         if not 0.0 <= z <= 1.0:
             raise ValidationError(f"z must be a phase in [0, 1], got {z!r}")
@@ -378,7 +380,10 @@ def avoid_obstacles(
         When no weight mean reachable under the distribution clears the obstacles (for
         example when conditioning has pinned the trajectory inside one, or two obstacles
         leave a gap narrower than needed), or when the iteration cannot find one: a result
-        that collides is never returned.
+        that collides is never returned. The error is conservative: the linearisation picks
+        a side for each obstacle at the start, so a path squeezed between two nearby
+        obstacles is reported infeasible even where going round both would have worked
+        (about 1 % of random obstacle sets in the tests).
     """
     _check_fitted_promp(promp)
     n_dims, n_basis = promp.n_dims_, promp.n_basis
