@@ -109,7 +109,7 @@ class OnlineAdapter:
         self._R = noise
         self._mean = np.array(promp.weight_mean_, dtype=np.float64, order="C")
         self._cov = np.array(promp.weight_cov_, dtype=np.float64, order="C")
-        self._cov3 = self._cov.reshape(n_dims * n_basis, n_dims, n_basis)  # a view
+        self._cov_rows = self._cov.reshape(n_dims * n_basis * n_dims, n_basis)  # a view, for Σ Ψᵀ
         basis = promp.basis_
         self._centers = np.asarray(basis.centers, dtype=np.float64)
         self._inv_width = 1.0 / float(basis.width)
@@ -142,7 +142,7 @@ class OnlineAdapter:
 
     def _fold(self, z: float, y: np.ndarray, sel: np.ndarray | None) -> None:
         phi = self._basis_row(z)
-        gain_in = self._cov3 @ phi  # P = Σ Ψᵀ for every dimension, (D·K, D)
+        gain_in = (self._cov_rows @ phi).reshape(-1, self._D)  # P = Σ Ψᵀ for every dimension, (D·K, D)
         mean2 = self._mean.reshape(self._D, self._K)
         if sel is None:
             cross = gain_in
