@@ -12,7 +12,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy import optimize
 
 from ._validation import check_dims, check_finite_array, check_int, check_phase, check_real
 from .exceptions import InfeasibleError, ValidationError
@@ -269,6 +268,38 @@ class OnlineAdapter:
 
 
 # ---------------------------------------------------------------- obstacle avoidance
+def _nnls(A: np.ndarray, b: np.ndarray, max_iter: int) -> np.ndarray:
+    """Non-negative least squares ``min ‖Ax - b‖, x ≥ 0`` by Lawson & Hanson's active-set method.
+
+    Written out here because SciPy's ``nnls`` (reimplemented in 1.12 and again in 1.15) has
+    returned wrong solutions and aborted the interpreter on some inputs.
+    """
+    n = A.shape[1]
+    x = np.zeros(n)
+    if n == 0:
+        return x
+    passive = np.zeros(n, dtype=bool)
+    tol = 10.0 * np.finfo(float).eps * max(A.shape) * max(np.abs(A).sum(axis=0).max(), 1.0)
+    gradient = A.T @ b
+    for _ in range(max_iter):
+        if passive.all() or gradient[~passive].max() <= tol:
+            break
+        passive[np.argmax(np.where(passive, -np.inf, gradient))] = True
+        while True:
+            trial = np.zeros(n)
+            trial[passive] = np.linalg.lstsq(A[:, passive], b, rcond=None)[0]
+            blocking = passive & (trial <= tol)
+            if not blocking.any():
+                break
+            step = np.min(x[blocking] / (x[blocking] - trial[blocking]))
+            x = x + step * (trial - x)
+            passive &= x > tol
+            x[~passive] = 0.0
+        x = trial
+        gradient = A.T @ (b - A @ x)
+    return x
+
+
 def _check_obstacles(centers: Any, radii: Any, n_dims: int) -> tuple[np.ndarray, np.ndarray]:
     c = check_finite_array(centers, "centers", ndim=(0, 1, 2))
     if c.ndim < 2:
@@ -341,7 +372,7 @@ def avoid_obstacles(
     inequality constraints; in whitened coordinates ``x`` of the constrained weights
     (``w_d = μ_d + Σ_d^{1/2} x``, the other dimensions following through their correlation)
     it is the least-distance problem ``min ‖x‖² s.t. G x ≥ h``, solved exactly through
-    Lawson & Hanson's reduction to one non-negative least-squares problem (SciPy's ``nnls``),
+    Lawson & Hanson's reduction to one non-negative least-squares problem (their active-set NNLS),
     which also proves infeasibility. The constraints are re-linearised at the new mean until
     the objective settles. Phases closer than ``1.5 (radius + margin)`` to an obstacle are
     constrained, and any other phase that the new mean would bring into an obstacle is added
@@ -423,7 +454,7 @@ def avoid_obstacles(
         E = np.vstack([(A @ root).T, h[None, :]])
         f = np.zeros(E.shape[0])
         f[-1] = 1.0
-        u, _ = optimize.nnls(E, f, maxiter=50 * E.shape[1])
+        u = _nnls(E, f, max_iter=50 * E.shape[1])
         residual = E @ u - f
         if residual[-1] > -1e-12:
             raise InfeasibleError(
