@@ -114,3 +114,36 @@ def test_installed_command_end_to_end(tmp_path: Path) -> None:
     assert result.returncode == 0 and "change_points" in json.loads(result.stdout)
     failed = run("segment", str(tmp_path / "nope.csv"))
     assert failed.returncode == 2 and len(failed.stderr.strip().splitlines()) == 1
+
+
+def test_contextual_model_from_the_command_line(tmp_path: Path, capsys) -> None:
+    z = np.linspace(0, 1, 60)
+    files, rows = [], ["amplitude"]
+    for i, amplitude in enumerate(np.linspace(0.5, 2.0, 8)):
+        path = tmp_path / f"demo{i}.csv"
+        io.write_trajectory(path, amplitude**2 * np.sin(2 * np.pi * z))
+        files.append(str(path))
+        rows.append(str(amplitude))
+    contexts = tmp_path / "contexts.csv"
+    contexts.write_text("\n".join(rows) + "\n")
+    model = tmp_path / "ctx.npz"
+    assert main(["learn", *files, "--contexts", str(contexts), "--n-basis", "8", "--out", str(model)]) == 0
+    capsys.readouterr()
+    assert main(["condition", str(model), "--context", "1.2", "--steps", "5"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    peak = float(lines[2].split(",")[1])  # z = 0.25, where sin(2πz) = 1
+    assert peak == pytest.approx(1.44, abs=0.05)
+    assert main(["condition", str(model), "--steps", "5"]) == 2
+    assert "--context" in capsys.readouterr().err
+    bad_rows = tmp_path / "short.csv"
+    bad_rows.write_text("amplitude\n1.0\n")
+    assert main(["learn", *files, "--contexts", str(bad_rows), "--out", str(model)]) == 2
+
+
+def test_adapt_writes_figure_gif_and_summary(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "adapt"
+    assert main(["adapt", "--out", str(out), "--animate", str(out / "adapt.gif"), "--quiet"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["improvement"] >= 2.0
+    assert (out / "adapt.png").read_bytes().startswith(b"\x89PNG")
+    assert (out / "adapt.gif").read_bytes().startswith(b"GIF8")

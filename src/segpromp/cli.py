@@ -37,6 +37,13 @@ def _via(text: str) -> tuple[float, list[float]]:
         raise argparse.ArgumentTypeError(f"--via must look like Z:Y[,Y...] (e.g. 0.5:1.0,2.0), got {text!r}") from None
 
 
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+
+
 def _at_least(minimum: int) -> Any:
     def parse(text: str) -> int:
         try:
@@ -119,22 +126,48 @@ def _cmd_segment(args: argparse.Namespace) -> int:
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
-    from .io import read_trajectory
+    from .io import read_table, read_trajectory
     from .promp import ProMP
 
     recordings = [read_trajectory(path) for path in args.files]
     times = None if any(r.t is None for r in recordings) else [r.t for r in recordings]
-    model = ProMP(n_basis=args.n_basis).fit([r.y for r in recordings], t=times)
+    demos = [r.y for r in recordings]
+    if args.contexts is None:
+        model = ProMP(n_basis=args.n_basis).fit(demos, t=times)
+        kind = "a ProMP"
+    else:
+        from .context import ContextualProMP
+
+        _, contexts = read_table(args.contexts)
+        if contexts.shape[0] != len(demos):
+            raise UsageError(f"segpromp learn: --contexts has {contexts.shape[0]} row(s) for {len(demos)} demonstration file(s)")
+        model = ContextualProMP(n_basis=args.n_basis, method=args.method).fit(demos, contexts, t=times)
+        kind = f"a contextual ProMP ({args.method}, {contexts.shape[1]} context variable(s))"
     model.save(args.out)
-    print(f"learned a ProMP from {len(recordings)} demonstration(s), {model.n_dims_} dimension(s); wrote {args.out}", file=sys.stderr)
+    print(f"learned {kind} from {len(demos)} demonstration(s); wrote {args.out}", file=sys.stderr)
     return 0
+
+
+def _load_promp(path: Path, context: list[float] | None) -> Any:
+    """A ProMP from a model file; a contextual model file needs ``context`` and gives its prediction."""
+    from .io import model_class
+    from .promp import ProMP
+
+    if model_class(path) == "ContextualProMP":
+        from .context import ContextualProMP
+
+        if context is None:
+            raise UsageError(f"segpromp: {path} is a contextual model: give --context C[,C...]")
+        return ContextualProMP.load(path).predict(context)
+    if context is not None:
+        raise UsageError(f"segpromp: {path} is not a contextual model: --context does not apply")
+    return ProMP.load(path)
 
 
 def _cmd_condition(args: argparse.Namespace) -> int:
     from .io import write_trajectory
-    from .promp import ProMP
 
-    model = ProMP.load(args.model)
+    model = _load_promp(args.model, args.context)
     for phase, values in args.via:
         model = model.condition(phase, values, var=args.var)
     z = np.linspace(0.0, 1.0, args.steps)
@@ -155,9 +188,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .io import read_trajectory
 
     if args.kind == "model":
-        from .promp import ProMP
-
-        model = ProMP.load(args.path)
+        model = _load_promp(args.path, args.context)
         fig = plotting.plot_promp(model, n_samples=args.samples, random_state=0)
     else:
         recording = read_trajectory(args.path)
@@ -170,6 +201,14 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         fig = plotting.plot_segmentation(recording.y, change_points, labels=labels, true_change_points=truth, t=recording.t)
     plotting.save_figure(fig, args.out)
     print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def _cmd_adapt(args: argparse.Namespace) -> int:
+    from .adapt_demo import run_adapt_demo
+
+    summary = run_adapt_demo(args.model, out_dir=args.out, animate=args.animate, random_state=args.seed, verbose=not args.quiet)
+    _write_json(summary, None)
     return 0
 
 
@@ -219,11 +258,14 @@ def build_parser() -> argparse.ArgumentParser:
     learn = commands.add_parser("learn", help="learn one ProMP from demonstration files")
     learn.add_argument("files", type=Path, nargs="+", help="one trajectory file per demonstration")
     learn.add_argument("--n-basis", type=_at_least(1), default=20)
+    learn.add_argument("--contexts", type=Path, default=None, help="CSV with a header and one row of context values per file: learn a contextual ProMP")
+    learn.add_argument("--method", choices=["gp", "linear"], default="gp", help="contextual model: GP (eq. 3) or linear-Gaussian")
     learn.add_argument("--out", type=Path, required=True, help="model file (.npz)")
     learn.set_defaults(run=_cmd_learn)
 
     condition = commands.add_parser("condition", help="condition a ProMP on via-points; print mean and std")
     condition.add_argument("model", type=Path, help="model file written by `segpromp learn`")
+    condition.add_argument("--context", type=_floats, default=None, metavar="C[,C...]", help="context of a contextual model")
     condition.add_argument("--via", type=_via, action="append", default=[], metavar="Z:Y[,Y...]", help="via-point at phase Z (repeatable)")
     condition.add_argument("--var", type=float, default=0.0, help="variance of each via-point (default 0)")
     condition.add_argument("--steps", type=_at_least(2), default=100, help="number of output steps (default 100)")
@@ -237,8 +279,17 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--segmentation", type=Path, default=None, help="JSON from `segpromp segment`")
     plot.add_argument("--truth", type=Path, default=None, help="ground-truth JSON (FILE.truth.json)")
     plot.add_argument("--samples", type=_at_least(0), default=5, help="sample trajectories drawn for a model")
+    plot.add_argument("--context", type=_floats, default=None, metavar="C[,C...]", help="context of a contextual model")
     plot.add_argument("--out", type=Path, required=True, help="PNG output")
     plot.set_defaults(run=_cmd_plot)
+
+    adapt = commands.add_parser("adapt", help="online adaptation to a disturbed execution, step by step")
+    adapt.add_argument("model", type=Path, nargs="?", default=None, help="ProMP model file (default: built-in disturbed paper trajectories)")
+    adapt.add_argument("--out", type=Path, default=Path("results/adapt"), help="output folder (default results/adapt)")
+    adapt.add_argument("--animate", type=Path, default=None, metavar="OUT.gif", help="also write the animation as a GIF")
+    adapt.add_argument("--seed", type=int, default=0)
+    adapt.add_argument("--quiet", action="store_true", help="no progress display")
+    adapt.set_defaults(run=_cmd_adapt)
     return parser
 
 

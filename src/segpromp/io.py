@@ -23,7 +23,17 @@ import numpy as np
 from ._validation import check_times, check_trajectory
 from .exceptions import DataFileError, ModelFileError, ValidationError
 
-__all__ = ["Trajectory", "read_trajectory", "write_trajectory", "save_model", "load_model", "MODEL_FORMAT", "MODEL_VERSION"]
+__all__ = [
+    "Trajectory",
+    "read_trajectory",
+    "write_trajectory",
+    "save_model",
+    "load_model",
+    "model_class",
+    "read_table",
+    "MODEL_FORMAT",
+    "MODEL_VERSION",
+]
 
 MODEL_FORMAT = "segpromp-model"
 MODEL_VERSION = 1
@@ -54,15 +64,7 @@ def save_model(path: str | Path, model_class: str, params: dict[str, Any], array
     return path
 
 
-def load_model(path: str | Path, model_class: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """Read a model file written by :func:`save_model`; returns ``(params, arrays)``.
-
-    Raises
-    ------
-    ModelFileError
-        If the file is missing, not an ``.npz`` archive, holds pickled data, lacks the
-        segpromp header, has an unknown format version, or holds another model class.
-    """
+def _read_model_archive(path: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     path = Path(path)
     if not path.is_file():
         raise ModelFileError(f"model file {str(path)!r} does not exist")
@@ -84,8 +86,26 @@ def load_model(path: str | Path, model_class: str) -> tuple[dict[str, Any], dict
         raise ModelFileError(
             f"{str(path)!r} has model format version {header.get('version')!r}; this segpromp reads version {MODEL_VERSION}"
         )
+    return header, arrays
+
+
+def model_class(path: str | Path) -> str:
+    """The model class named in a model file's header (e.g. ``"ProMP"``)."""
+    return str(_read_model_archive(path)[0].get("class"))
+
+
+def load_model(path: str | Path, model_class: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Read a model file written by :func:`save_model`; returns ``(params, arrays)``.
+
+    Raises
+    ------
+    ModelFileError
+        If the file is missing, not an ``.npz`` archive, holds pickled data, lacks the
+        segpromp header, has an unknown format version, or holds another model class.
+    """
+    header, arrays = _read_model_archive(path)
     if header.get("class") != model_class:
-        raise ModelFileError(f"{str(path)!r} holds a {header.get('class')!r} model, expected {model_class!r}")
+        raise ModelFileError(f"{str(Path(path))!r} holds a {header.get('class')!r} model, expected {model_class!r}")
     return dict(header.get("params", {})), arrays
 
 
@@ -123,14 +143,22 @@ def _read_npz(path: Path) -> Trajectory:
     return Trajectory(values, times, [f"y{d}" for d in range(values.shape[1])])
 
 
-def _read_csv(path: Path) -> Trajectory:
+def read_table(path: str | Path, min_rows: int = 1) -> tuple[list[str], np.ndarray]:
+    """Read a numeric CSV table with a header row; returns the column names and ``(rows, columns)`` values.
+
+    Ragged rows, non-numeric, missing or non-finite cells and files with fewer than
+    ``min_rows`` data rows raise :class:`~segpromp.exceptions.DataFileError` naming the line.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(f"file {str(path)!r} does not exist")
     with open(path, newline="") as handle:
         rows = [row for row in csv.reader(handle) if any(cell.strip() for cell in row)]
     if not rows:
-        raise DataFileError(f"{str(path)!r} is empty: expected a header row and at least two data rows")
+        raise DataFileError(f"{str(path)!r} is empty: expected a header row and at least {min_rows} data row(s)")
     header = [cell.strip() for cell in rows[0]]
-    if len(rows) < 3:
-        raise DataFileError(f"{str(path)!r} has {len(rows) - 1} data row(s): a trajectory needs at least two")
+    if len(rows) - 1 < min_rows:
+        raise DataFileError(f"{str(path)!r} has {len(rows) - 1} data row(s), at least {min_rows} needed")
     data = np.empty((len(rows) - 1, len(header)))
     for line, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
@@ -147,6 +175,11 @@ def _read_csv(path: Path) -> Trajectory:
                 ) from None
     if not np.all(np.isfinite(data)):
         raise DataFileError(f"{str(path)!r} contains NaN or infinite values")
+    return header, data
+
+
+def _read_csv(path: Path) -> Trajectory:
+    header, data = read_table(path, min_rows=2)
     has_time = header[0].lower() in ("t", "time") and len(header) > 1
     try:
         times = check_times(data[:, 0], data.shape[0], name=f"{path.name}: column t") if has_time else None
