@@ -329,7 +329,12 @@ def _check_psd(cov: np.ndarray, name: str) -> np.ndarray:
     if not np.allclose(cov, cov.T, rtol=1e-8, atol=1e-12):
         raise ValidationError(f"{name} must be a symmetric covariance matrix")
     cov = 0.5 * (cov + cov.T)
-    smallest = np.linalg.eigvalsh(cov)[0] if cov.size else 0.0
-    if smallest < -1e-10 * max(1.0, float(np.abs(cov).max())):
-        raise ValidationError(f"{name} must be positive semi-definite, got an eigenvalue of {float(smallest)}")
+    if cov.size == 0:
+        return cov
+    tolerance = 1e-10 * max(1.0, float(np.abs(cov).max()))
+    try:  # a Cholesky factorisation is the cheap proof; the eigenvalues only explain a failure
+        np.linalg.cholesky(cov + tolerance * np.eye(cov.shape[0]))
+    except np.linalg.LinAlgError:
+        smallest = float(np.linalg.eigvalsh(cov)[0])
+        raise ValidationError(f"{name} must be positive semi-definite, got an eigenvalue of {smallest}") from None
     return cov
