@@ -16,6 +16,7 @@ HERE = Path(__file__).resolve().parent
 # name -> script; each script has main(argv) that prints its JSON and returns it as a dict
 BENCHMARKS = {
     "promp": "promp.py",
+    "library": "library.py",
     "segmentation_paper": "segmentation_paper.py",
     "segmentation": "segmentation.py",
     "context_adapt": "context_adapt.py",
