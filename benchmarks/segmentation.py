@@ -1,0 +1,234 @@
+"""Segmentation without the number of segments: DeepSegmenter against the peers, measured side by side.
+
+Methods: ``DeepSegmenter`` and ``SpectralSegmenter`` (segpromp), ``PeakKMeansSegmenter`` (the
+paper's Algorithm 3), ClaSP (claspy ``BinaryClaSPSegmentation()`` defaults) and ruptures
+(``KernelCPD(kernel="rbf")``, ``pen=10``, z-normalised channels). Suites:
+
+* ``paper``: the paper's trajectories (``paper_trajectory``, seeds 0..19);
+* ``grating``: the 12 real KUKA carrot-grating demonstrations (``../shared/data/grating``);
+* ``tssb``: the 40 Time Series Segmentation Benchmark series (``../shared/data/tssb``).
+
+Each method sees one recording at a time; scores are the TSSB's covering and F1 (margin 1 %),
+means over the suite, and the wall-clock seconds for the whole suite. ``grating_joint``:
+DeepSegmenter fitted on all 12 grating demonstrations at once, adjusted Rand index of its
+state labels against the true phases. ``--scale``: one 100 000-step 7-D recording through
+DeepSegmenter, time and peak memory (the process's peak resident set growth, which sees
+torch's allocations too).
+
+Prints one JSON document and a Markdown table; ``--out FILE.json`` also writes the JSON
+(and the table beside it, ``FILE.md``).
+
+Usage: ``python benchmarks/segmentation.py [--quick] [--scale] [--suites paper grating tssb] [--out FILE.json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+import segpromp as sp
+from segpromp.datasets import real
+from segpromp.segmentation.metrics import adjusted_rand, covering, f1_score
+
+SUITES = ("paper", "grating", "tssb")
+METHODS = ("deep", "spectral", "peaks_kmeans", "clasp", "ruptures_rbf")
+
+
+def progress(message: str) -> None:
+    print(f"[segmentation bench] {message}", file=sys.stderr, flush=True)
+
+
+def load_suite(name: str, quick: bool) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """``[(name, recording (T, D), true change points), ...]`` of one suite."""
+    if name == "paper":
+        seeds = range(5 if quick else 20)
+        out = []
+        for seed in seeds:
+            _, y, truth = sp.datasets.paper_trajectory(random_state=seed)
+            out.append((f"seed{seed}", y[:, None], truth.change_points))
+        return out
+    if name == "grating":
+        data = real.load_grating()
+        idx = range(0, 12, 4) if quick else range(12)
+        return [(f"demo{i}", data.demos[i], data.change_points[i]) for i in idx]
+    if name == "tssb":
+        series = real.load_tssb()
+        if quick:
+            series = series[::8]
+        return [(s.name, s.series[:, None], s.change_points) for s in series]
+    raise ValueError(f"unknown suite {name!r}")
+
+
+def _znorm(x: np.ndarray) -> np.ndarray:
+    sd = x.std(axis=0)
+    sd[sd == 0] = 1.0
+    return (x - x.mean(axis=0)) / sd
+
+
+def method_runner(name: str) -> Callable[[np.ndarray], np.ndarray]:
+    """A function recording ``(T, D)`` -> predicted change points."""
+    if name == "deep":
+        return lambda x: sp.DeepSegmenter(random_state=0, verbose=False).fit(x).change_points_
+    if name == "spectral":
+        return lambda x: sp.SpectralSegmenter(random_state=0).fit(x).change_points_
+    if name == "peaks_kmeans":
+        return lambda x: sp.PeakKMeansSegmenter(n_clusters=3, random_state=0).fit(x).change_points_
+    if name == "clasp":
+        from claspy.segmentation import BinaryClaSPSegmentation
+
+        def clasp(x: np.ndarray) -> np.ndarray:
+            series = x[:, 0] if x.shape[1] == 1 else x
+            return np.asarray(BinaryClaSPSegmentation().fit_predict(series), dtype=np.intp)
+
+        return clasp
+    if name == "ruptures_rbf":
+        import ruptures as rpt
+
+        def rbf(x: np.ndarray) -> np.ndarray:
+            bkps = rpt.KernelCPD(kernel="rbf").fit(_znorm(x)).predict(pen=10)
+            return np.asarray(bkps[:-1], dtype=np.intp)
+
+        return rbf
+    raise ValueError(f"unknown method {name!r}")
+
+
+def run_suite(method: str, items: list[tuple[str, np.ndarray, np.ndarray]]) -> dict[str, Any]:
+    runner = method_runner(method)
+    covers, f1s, per_item = [], [], {}
+    start = time.perf_counter()
+    for name, x, true_cps in items:
+        pred = np.asarray(runner(x), dtype=np.intp)
+        pred = pred[(pred > 0) & (pred < x.shape[0])]
+        n = x.shape[0]
+        c, f = covering(true_cps, pred, n), f1_score(true_cps, pred, n)
+        covers.append(c)
+        f1s.append(f)
+        per_item[name] = {"covering": round(c, 4), "f1": round(f, 4), "n_predicted": int(pred.size)}
+    seconds = time.perf_counter() - start
+    return {
+        "covering": float(np.mean(covers)),
+        "f1": float(np.mean(f1s)),
+        "seconds": seconds,
+        "per_recording": per_item,
+    }
+
+
+def grating_joint(quick: bool) -> dict[str, Any]:
+    """DeepSegmenter on all grating demonstrations at once: ARI of states vs phases, covering."""
+    data = real.load_grating()
+    idx = list(range(0, 12, 2)) if quick else list(range(12))
+    demos = [data.demos[i] for i in idx]
+    start = time.perf_counter()
+    seg = sp.DeepSegmenter(random_state=0, verbose=False).fit(demos)
+    seconds = time.perf_counter() - start
+    truth = np.concatenate([data.labels[i] for i in idx])
+    covers = [covering(data.change_points[i], cp, d.shape[0]) for i, cp, d in zip(idx, seg.change_points_, demos)]
+    return {
+        "adjusted_rand": float(adjusted_rand(truth, np.concatenate(seg.labels_))),
+        "covering": float(np.mean(covers)),
+        "n_states": int(seg.n_states_),
+        "seconds": seconds,
+    }
+
+
+def _peak_rss_bytes() -> int:
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024  # Linux reports KiB
+
+
+def scale_check(n_steps: int = 100_000) -> dict[str, Any]:
+    """One long 7-D recording of repeated, noisy phases through DeepSegmenter."""
+    rng = np.random.default_rng(0)
+    t = np.arange(n_steps)
+    phase = (t // 2500) % 4  # 40 segments of 4 recurring states
+    freq = np.array([0.01, 0.03, 0.02, 0.05])[phase]
+    amp = np.array([1.0, 0.5, 2.0, 1.0])[phase]
+    base = amp * np.sin(2 * np.pi * np.cumsum(freq))
+    x = base[:, None] * rng.uniform(0.5, 1.5, 7)[None, :] + 0.1 * rng.standard_normal((n_steps, 7))
+    true_cps = np.flatnonzero(np.diff(phase)) + 1
+    rss_before = _peak_rss_bytes()
+    start = time.perf_counter()
+    seg = sp.DeepSegmenter(random_state=0, verbose=False).fit(x)
+    seconds = time.perf_counter() - start
+    return {
+        "n_steps": n_steps,
+        "n_dims": 7,
+        "seconds": seconds,
+        "peak_rss_growth_mb": (_peak_rss_bytes() - rss_before) / 2**20,
+        "peak_rss_mb": _peak_rss_bytes() / 2**20,
+        "covering": covering(true_cps, seg.change_points_, n_steps),
+        "targets": {"seconds": 120, "peak_mb": 2048},
+    }
+
+
+def markdown(results: dict[str, Any]) -> str:
+    suites = [s for s in SUITES if s in results["suites"]]
+    head = "| method | " + " | ".join(f"{s} covering | {s} F1 | {s} s" for s in suites) + " |"
+    sep = "|---|" + "---|---|---|" * len(suites)
+    rows = [head, sep]
+    for method in METHODS:
+        cells = []
+        for s in suites:
+            r = results["suites"][s].get(method)
+            cells.append("—|—|—" if r is None else f"{r['covering']:.3f} | {r['f1']:.3f} | {r['seconds']:.1f}")
+        rows.append(f"| {method} | " + " | ".join(cells) + " |")
+    if "grating_joint" in results:
+        j = results["grating_joint"]
+        rows.append("")
+        rows.append(
+            f"DeepSegmenter on all grating demos at once: ARI {j['adjusted_rand']:.3f}, "
+            f"covering {j['covering']:.3f}, {j['n_states']} states, {j['seconds']:.1f} s"
+        )
+    if "scale" in results:
+        s = results["scale"]
+        rows.append(
+            f"Scale: {s['n_steps']} x {s['n_dims']} in {s['seconds']:.1f} s, peak RSS growth "
+            f"{s['peak_rss_growth_mb']:.0f} MB (peak RSS {s['peak_rss_mb']:.0f} MB), covering {s['covering']:.3f}"
+        )
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="a few recordings per suite")
+    parser.add_argument("--scale", action="store_true", help="also time a 100 000-step 7-D recording")
+    parser.add_argument("--suites", nargs="*", choices=SUITES, default=list(SUITES))
+    parser.add_argument("--methods", nargs="*", choices=METHODS, default=list(METHODS))
+    parser.add_argument("--out", type=Path, default=None, help="write the JSON here (and the table as .md)")
+    args = parser.parse_args(argv)
+
+    results: dict[str, Any] = {"quick": args.quick, "suites": {}}
+    for suite in args.suites:
+        items = load_suite(suite, args.quick)
+        results["suites"][suite] = {}
+        for method in args.methods:
+            progress(f"{suite}: {method} on {len(items)} recordings")
+            results["suites"][suite][method] = run_suite(method, items)
+        ref = results["suites"][suite]
+        if "deep" in ref and "clasp" in ref:
+            ref["deep_vs_clasp_time_ratio"] = ref["deep"]["seconds"] / max(ref["clasp"]["seconds"], 1e-9)
+    if "grating" in args.suites and "deep" in args.methods:
+        progress("grating: DeepSegmenter on all demonstrations at once")
+        results["grating_joint"] = grating_joint(args.quick)
+    if args.scale:
+        progress("scale: 100 000 x 7 recording")
+        results["scale"] = scale_check()
+    table = markdown(results)
+    print(json.dumps(results, indent=2))
+    print(table)
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(results, indent=2))
+        args.out.with_suffix(".md").write_text(table + "\n")
+    return results
+
+
+if __name__ == "__main__":
+    main()
+    sys.exit(0)

@@ -1,0 +1,172 @@
+"""Tests of DeepSegmenter (CPU only, small networks, few epochs, short signals)."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch", reason="torch (extra segpromp[deep]) is not installed")
+
+from segpromp.exceptions import ValidationError  # noqa: E402
+from segpromp.segmentation.base import labels_to_change_points, labels_to_segments  # noqa: E402
+from segpromp.segmentation.deep import DeepSegmenter, dominant_period, manifold_penalty  # noqa: E402
+
+FAST = dict(epochs=4, window=16, latent_dim=4, hidden_dim=8, max_train_windows=256, verbose=False)
+
+
+def two_state(n: int = 400, change: int = 200, seed: int = 0, flip: bool = False) -> np.ndarray:
+    """A quiet low level, then a high fast oscillation (or the reverse), 2-D, with a little noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n)
+    quiet = np.column_stack([np.zeros(n), np.zeros(n)])
+    loud = np.column_stack([3.0 + np.sin(2 * np.pi * t / 8), -2.0 + np.cos(2 * np.pi * t / 8)])
+    first, second = (loud, quiet) if flip else (quiet, loud)
+    x = np.where((t < change)[:, None], first, second)
+    return x + 0.05 * rng.standard_normal((n, 2))
+
+
+def test_constructing_without_torch_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "torch", None)
+    with pytest.raises(ImportError, match=r"segpromp\[deep\]"):
+        DeepSegmenter()
+
+
+def test_import_segpromp_does_not_import_torch() -> None:
+    import subprocess
+
+    code = "import sys, segpromp, segpromp.segmentation.deep; print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_manifold_penalty_on_hand_made_graph() -> None:
+    # nodes f = [0], [1], [3]; node 0's neighbours: 1 (w=1), 2 (w=0.5); node 1's: 0 (w=1), 2 (w=1)
+    f_nodes = torch.tensor([[0.0], [1.0]])
+    neighbors = np.array([[1, 2], [0, 2]])
+    f_all = torch.tensor([[0.0], [1.0], [3.0]])
+    stacked = torch.cat([f_nodes, f_all[torch.as_tensor(neighbors.reshape(-1))]])
+    weights = torch.tensor([[1.0, 0.5], [1.0, 1.0]])
+    value = float(manifold_penalty(stacked, neighbors, weights))
+    # Σ W ‖f_i - f_j‖² = 1*1 + 0.5*9 + 1*1 + 1*4 = 10.5; Σ W = 3.5
+    rows = np.array([0.0, 1.0, 1.0, 3.0, 0.0, 3.0])
+    expected = (10.5 / 3.5) / (2.0 * rows.var())
+    assert value == pytest.approx(expected, rel=1e-6)
+
+
+def test_manifold_penalty_scale_free_and_zero_when_constant_on_edges() -> None:
+    rng = np.random.default_rng(0)
+    f = torch.as_tensor(rng.standard_normal((12, 3)), dtype=torch.float64)
+    neighbors = np.zeros((4, 2), dtype=int)
+    weights = torch.as_tensor(rng.uniform(0.1, 1.0, (4, 2)))
+    a = float(manifold_penalty(f, neighbors, weights))
+    b = float(manifold_penalty(10.0 * f, neighbors, weights))
+    assert a == pytest.approx(b, rel=1e-9)
+    same = torch.cat([f[:4], f[:4].repeat_interleave(2, dim=0)])  # every neighbour equals its node
+    assert float(manifold_penalty(same, neighbors, weights)) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_dominant_period_of_a_sine() -> None:
+    t = np.arange(1000)
+    x = np.sin(2 * np.pi * t / 50)[:, None]
+    assert dominant_period([x]) == 50
+
+
+def test_contract_invariants() -> None:
+    x = two_state()
+    seg = DeepSegmenter(random_state=0, **FAST).fit(x)
+    n = x.shape[0]
+    cps = seg.change_points_
+    assert seg.labels_.shape == (n,)
+    assert np.all(np.diff(cps) > 0) and np.all((cps > 0) & (cps < n))
+    np.testing.assert_array_equal(cps, labels_to_change_points(seg.labels_))
+    assert seg.segments_ == labels_to_segments(seg.labels_)
+    assert seg.n_states_ == np.unique(seg.labels_).size
+    n_windows = seg.embedding_.shape[0]
+    assert n_windows == int(np.ceil(n / seg.stride_))
+    assert seg.embedding_.shape == (n_windows, 4)
+    assert seg.hidden_states_.shape == (n_windows, 16)
+    assert len(seg.loss_history_["reconstruction"]) == 4 and len(seg.loss_history_["rnn"]) == 4
+
+
+def test_does_not_modify_input() -> None:
+    x = two_state()
+    copy = x.copy()
+    DeepSegmenter(random_state=0, **FAST).fit(x)
+    np.testing.assert_array_equal(x, copy)
+
+
+def test_deterministic_for_a_seed() -> None:
+    x = two_state()
+    a = DeepSegmenter(random_state=3, **FAST).fit(x)
+    b = DeepSegmenter(random_state=3, **FAST).fit(x)
+    np.testing.assert_array_equal(a.labels_, b.labels_)
+    np.testing.assert_array_equal(a.embedding_, b.embedding_)
+    np.testing.assert_array_equal(a.hidden_states_, b.hidden_states_)
+
+
+def test_separable_two_states_found_within_a_few_samples() -> None:
+    x = two_state(change=230)
+    seg = DeepSegmenter(random_state=0, **FAST).fit(x)
+    assert seg.change_points_.size == 1
+    assert abs(int(seg.change_points_[0]) - 230) <= 5
+    assert seg.n_states_ == 2
+
+
+def test_labels_consistent_across_two_recordings() -> None:
+    a, b = two_state(seed=1), two_state(seed=2, change=150, flip=True)
+    seg = DeepSegmenter(random_state=0, **FAST).fit([a, b])
+    assert isinstance(seg.labels_, list) and len(seg.labels_) == 2
+    assert len(seg.change_points_) == 2 and len(seg.hidden_states_) == 2
+    quiet_a, loud_a = seg.labels_[0][20], seg.labels_[0][-20]
+    loud_b, quiet_b = seg.labels_[1][20], seg.labels_[1][-20]
+    assert quiet_a != loud_a
+    assert quiet_a == quiet_b and loud_a == loud_b
+
+
+def test_given_number_of_states_is_used() -> None:
+    x = np.concatenate([two_state(seed=0), two_state(seed=1)[::-1] + 10.0])
+    seg = DeepSegmenter(random_state=0, n_states=3, **FAST).fit(x)
+    assert seg.n_states_ <= 3  # short runs may be merged away, never more
+
+
+def test_progress_bar_on_stderr_only_when_verbose(capsys: pytest.CaptureFixture[str]) -> None:
+    x = two_state()
+    DeepSegmenter(random_state=0, **{**FAST, "verbose": True}).fit(x)
+    err = capsys.readouterr().err
+    assert "autoencoder" in err and "RNN" in err
+    DeepSegmenter(random_state=0, **FAST).fit(x)
+    assert capsys.readouterr().err == ""
+
+
+def test_cuda_falls_back_with_a_warning_when_unavailable() -> None:
+    if torch.cuda.is_available():
+        pytest.skip("CUDA is available here")
+    with pytest.warns(RuntimeWarning, match="CUDA"):
+        DeepSegmenter(random_state=0, device="cuda", **FAST).fit(two_state())
+
+
+@pytest.mark.parametrize(
+    "params, match",
+    [
+        ({"window": 1}, "window"),
+        ({"epochs": 0}, "epochs"),
+        ({"latent_dim": 0}, "latent_dim"),
+        ({"manifold_weight": -1.0}, "manifold_weight"),
+        ({"n_states": 0}, "n_states"),
+        ({"learning_rate": 0.0}, "learning_rate"),
+        ({"refine": "yes"}, "refine"),
+        ({"device": 3}, "device"),
+        ({"device": "nonsense"}, "device"),
+        ({"random_state": "seed"}, "random_state"),
+    ],
+)
+def test_bad_parameters(params: dict, match: str) -> None:
+    with pytest.raises(ValidationError, match=match):
+        DeepSegmenter(**{**FAST, **params}).fit(two_state())
+
+
+def test_bad_input() -> None:
+    with pytest.raises(ValidationError, match="X"):
+        DeepSegmenter(**FAST).fit(np.array([1.0, np.nan, 2.0]))
