@@ -27,13 +27,15 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
 4. **Spectral clustering** of the hidden states (averaged over one window, which
    removes the within-period oscillation of periodic motion) with the eq. (2)
    machinery of :func:`~segpromp.segmentation.spectral.spectral_state_labels`: Gaussian
-   affinity on a sparse kNN graph, σ by its heuristic (median kNN distance). Unless
+   affinity on a sparse kNN graph of at most 800 states evenly spaced in time (the
+   others take the state of their nearest one), σ by its heuristic (median kNN distance). Unless
    ``n_states`` is given, the number of states is the relative eigengap of the
    normalised Laplacian, ``K = argmax_{K >= 2} λ_{K+1} / λ_K`` (``λ_K`` floored at
    ``1e-3``): scale-free, and less prone than the absolute gap to splitting one slowly
    drifting phase into several states. All recordings are clustered together, so
    labels agree across recordings.
-5. Runs shorter than ``min_duration`` (default ``w``) are merged into a neighbour, and
+5. Runs shorter than ``min_duration`` (default: ``w`` or 2 % of ``T_min``, whichever is
+   larger) are merged into a neighbour, and
    the change points are refined on the raw signal
    (:func:`~segpromp.segmentation.spectral.refine_boundaries`).
 
@@ -57,6 +59,7 @@ from .base import BaseSegmenter, labels_to_change_points, merge_short_segments
 __all__ = ["DeepSegmenter", "manifold_penalty", "dominant_period"]
 
 _RESAMPLED = 24  # points per channel and window fed to the autoencoder (at most)
+_LANDMARKS = 800  # most hidden states the spectral graph is built on (evenly spaced in time)
 
 
 def _torch() -> Any:
@@ -217,7 +220,8 @@ class DeepSegmenter(BaseSegmenter):
         Most windows the autoencoder is trained on (a random subsample); every window is
         embedded afterwards.
     min_duration : int, optional
-        Shortest segment in steps; ``window`` when None.
+        Shortest segment in steps; when None, the larger of the window and 2 % of the
+        shortest recording.
     refine : bool
         Refine the change points on the raw signal.
     device : str
@@ -253,10 +257,10 @@ class DeepSegmenter(BaseSegmenter):
         hidden_dim: int = 32,
         manifold_weight: float = 1.0,
         n_neighbors: int = 10,
-        epochs: int = 30,
+        epochs: int = 20,
         batch_size: int = 256,
         learning_rate: float = 3e-3,
-        max_train_windows: int = 4096,
+        max_train_windows: int = 2048,
         min_duration: int | None = None,
         refine: bool = True,
         device: str = "cpu",
@@ -510,14 +514,18 @@ class DeepSegmenter(BaseSegmenter):
         joint = np.concatenate(features)
         joint = (joint - joint.mean(axis=0)) / (joint.std(axis=0) + 1e-12)
         seed = int(rng.randint(0, 2**31 - 1))
-        window_labels, info = spectral_state_labels(joint, n_states=p["n_states"], random_state=seed)  # eq. (2)
+        cluster = dict(random_state=seed, max_landmarks=_LANDMARKS)
+        window_labels, info = spectral_state_labels(joint, n_states=p["n_states"], **cluster)  # eq. (2)
         if p["n_states"] is None:
             n_states = _relative_eigengap(info["eigenvalues"])
             if n_states != info["n_states"]:
-                window_labels, info = spectral_state_labels(joint, n_states=n_states, random_state=seed)
+                window_labels, info = spectral_state_labels(joint, n_states=n_states, **cluster)
         self.spectral_info_ = info
         window_labels = np.split(np.asarray(window_labels), np.cumsum([h.shape[0] for h in hidden])[:-1])
-        min_duration = p["min_duration"] if p["min_duration"] is not None else window
+        if p["min_duration"] is not None:
+            min_duration = p["min_duration"]
+        else:  # a phase lasts at least one window and 2 % of the shortest recording
+            min_duration = max(window, min(h.shape[0] * stride for h in hidden) // 50)
         labels = []
         for rec, lab in zip(scaled, window_labels):
             n = rec.shape[0]
