@@ -140,10 +140,10 @@ def test_contextual_model_from_the_command_line(tmp_path: Path, capsys) -> None:
     assert main(["learn", *files, "--contexts", str(bad_rows), "--out", str(model)]) == 2
 
 
-def test_adapt_writes_figure_gif_and_summary(tmp_path: Path, capsys) -> None:
+def test_adapt_writes_figure_and_summary(tmp_path: Path, capsys) -> None:
+    # the GIF path is covered (more cheaply) in test_adapt.py
     out = tmp_path / "adapt"
-    assert main(["adapt", "--out", str(out), "--animate", str(out / "adapt.gif"), "--quiet"]) == 0
+    assert main(["adapt", "--out", str(out), "--quiet"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["improvement"] >= 2.0
     assert (out / "adapt.png").read_bytes().startswith(b"\x89PNG")
-    assert (out / "adapt.gif").read_bytes().startswith(b"GIF8")
