@@ -170,3 +170,20 @@ def test_bad_parameters(params: dict, match: str) -> None:
 def test_bad_input() -> None:
     with pytest.raises(ValidationError, match="X"):
         DeepSegmenter(**FAST).fit(np.array([1.0, np.nan, 2.0]))
+
+
+def test_segmentation_and_embedding_plots(tmp_path) -> None:
+    pytest.importorskip("matplotlib", reason="matplotlib (extra segpromp[plot]) is not installed")
+    from segpromp.plotting import plot_embedding, plot_segmentation, save_figure
+
+    x = two_state()
+    seg = DeepSegmenter(random_state=0, **FAST).fit(x)
+    fig = plot_segmentation(x, seg.change_points_, seg.labels_, true_change_points=[200])
+    assert fig.axes[0].get_legend() is not None
+    assert save_figure(fig, tmp_path / "seg.png").stat().st_size > 0
+    window_labels = seg.labels_[:: seg.stride_]
+    fig = plot_embedding(seg.hidden_states_, window_labels)
+    assert len(fig.axes[0].collections) == np.unique(window_labels).size
+    assert save_figure(fig, tmp_path / "emb.png").stat().st_size > 0
+    with pytest.raises(ValidationError, match="labels"):
+        plot_embedding(seg.hidden_states_, window_labels[:-1])

@@ -25,6 +25,8 @@ __all__ = [
     "plot_reconstruction",
     "plot_reconstruction_comparison",
     "plot_conditioning",
+    "plot_segmentation",
+    "plot_embedding",
 ]
 
 
@@ -354,4 +356,71 @@ def plot_conditioning(
     axes[0, 0].legend(loc="best", fontsize="small", ncol=2)
     axes[-1, 0].set_xlabel("phase z")
     fig.tight_layout()
+    return fig
+
+
+def plot_segmentation(
+    signal: Any,
+    change_points: Any,
+    labels: Any = None,
+    true_change_points: Any = None,
+    t: Any = None,
+    ax: Any = None,
+) -> Any:
+    """A (multi-dimensional) recording with its segmentation.
+
+    Every channel is drawn (z-scored, so channels in different units share the axis);
+    segments are shaded by state when ``labels`` (``(T,)``) is given; detected change
+    points are solid black lines, true ones dashed red lines.
+    """
+    fig, ax = _new_axes(ax)
+    x = np.asarray(signal, dtype=np.float64)
+    x = x[:, None] if x.ndim == 1 else x
+    n = x.shape[0]
+    time = np.arange(n) if t is None else np.asarray(t, dtype=np.float64)
+    sd = x.std(axis=0)
+    scaled = (x - x.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
+    if labels is not None:
+        lab = np.asarray(labels)
+        bounds = np.concatenate([[0], np.flatnonzero(lab[1:] != lab[:-1]) + 1, [n]])
+        seen: set[int] = set()
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            state = int(lab[a])
+            ax.axvspan(time[a], time[b - 1], color=f"C{state % 10}", alpha=0.15, lw=0,
+                       label=None if state in seen else f"state {state}")
+            seen.add(state)
+    for d in range(x.shape[1]):
+        ax.plot(time, scaled[:, d], lw=0.8, color="0.25" if x.shape[1] == 1 else None,
+                label=f"dim {d}" if x.shape[1] <= 8 else None)
+    for i, c in enumerate(np.asarray(change_points, dtype=int).reshape(-1)):
+        ax.axvline(time[c], color="k", lw=1.2, label="detected" if i == 0 else None)
+    if true_change_points is not None:
+        for i, c in enumerate(np.asarray(true_change_points, dtype=int).reshape(-1)):
+            ax.axvline(time[c], color="red", ls="--", lw=1.2, label="true" if i == 0 else None)
+    ax.set_xlabel("time step" if t is None else "time")
+    ax.set_ylabel("z-scored signal")
+    ax.legend(loc="upper right", fontsize="small", ncol=3)
+    return fig
+
+
+def plot_embedding(hidden_states: Any, labels: Any, ax: Any = None) -> Any:
+    """The hidden states projected on their first two principal components, coloured by state."""
+    fig, ax = _new_axes(ax, figsize=(6, 5))
+    h = np.asarray(hidden_states, dtype=np.float64)
+    lab = np.asarray(labels).reshape(-1)
+    if h.ndim != 2 or lab.shape[0] != h.shape[0]:
+        from .exceptions import ValidationError
+
+        raise ValidationError(f"labels must have one entry per row of the 2-D hidden_states {h.shape}, got {lab.shape[0]}")
+    centred = h - h.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    proj = centred @ vt[:2].T
+    if proj.shape[1] == 1:
+        proj = np.column_stack([proj, np.zeros(len(proj))])
+    for state in np.unique(lab):
+        pick = lab == state
+        ax.scatter(proj[pick, 0], proj[pick, 1], s=6, color=f"C{int(state) % 10}", label=f"state {int(state)}")
+    ax.set_xlabel("principal component 1")
+    ax.set_ylabel("principal component 2")
+    ax.legend(loc="best", fontsize="small")
     return fig
