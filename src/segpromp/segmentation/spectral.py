@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from scipy import sparse
 from scipy.linalg import eigh
+from scipy.ndimage import median_filter
 from sklearn.cluster import KMeans
 from sklearn.neighbors import NearestNeighbors
 
@@ -20,7 +21,7 @@ from .._validation import check_finite_array, check_int, check_random_state, che
 from ..exceptions import ValidationError
 from .base import BaseSegmenter, _check_change_points, labels_to_change_points, labels_to_segments, merge_short_segments
 
-__all__ = ["SpectralSegmenter", "spectral_state_labels", "refine_boundaries", "window_features"]
+__all__ = ["SpectralSegmenter", "spectral_state_labels", "refine_boundaries", "window_features", "quadrature_amplitude"]
 
 
 def _int_seed(rng: np.random.RandomState) -> int:
@@ -35,6 +36,8 @@ def spectral_state_labels(
     random_state: Any = None,
     max_states: int = 10,
     max_landmarks: int = 1500,
+    temporal: bool = True,
+    exclusion: int = 0,
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """Cluster per-step feature vectors into states with the paper's eq. (2).
 
@@ -110,9 +113,18 @@ def spectral_state_labels(
             "landmarks": landmarks, "embedding": np.zeros((m, 1)),
         }
 
-    nn = NearestNeighbors(n_neighbors=k + 1).fit(hl)
+    # neighbours closer in time than `exclusion` steps are trivial matches (overlapping
+    # windows): skip them so that the graph links recurring, not merely adjacent, steps
+    gap = int(np.ceil(exclusion / max(1.0, n_steps / m))) if exclusion else 0
+    k = min(k, m - 1 - 2 * gap) if m - 1 - 2 * gap >= 1 else min(k, m - 1)
+    gap = gap if m - 1 - 2 * gap >= 1 else 0
+    n_query = min(m, k + 1 + 2 * gap)
+    nn = NearestNeighbors(n_neighbors=n_query).fit(hl)
     dist, ind = nn.kneighbors(hl)
-    dist, ind = dist[:, 1:], ind[:, 1:]  # drop self
+    far = np.abs(ind - np.arange(m)[:, None]) > gap
+    far[:, 0] &= ind[:, 0] != np.arange(m)
+    order = np.argsort(~far, axis=1, kind="stable")[:, :k]
+    dist, ind = np.take_along_axis(dist, order, 1), np.take_along_axis(ind, order, 1)
     if sigma is None:
         sigma = float(np.median(dist))
         if sigma <= 0.0:
@@ -125,6 +137,11 @@ def spectral_state_labels(
     rows = np.repeat(np.arange(m), k)
     W = sparse.csr_matrix((weights.ravel(), (rows, ind.ravel())), shape=(m, m))
     W = W.maximum(W.T)  # symmetric kNN graph
+    if temporal:
+        # link consecutive landmarks with their eq. (2) affinity too: keeps the graph connected
+        step = np.exp(-np.sum(np.diff(hl, axis=0) ** 2, axis=1) / (2.0 * sigma**2))
+        chain = sparse.diags([step, step], [-1, 1], shape=(m, m), format="csr")
+        W = W.maximum(chain)
     degree = np.asarray(W.sum(axis=1)).ravel()
     d_inv_sqrt = 1.0 / np.sqrt(np.maximum(degree, np.finfo(float).tiny))
     # L_sym = I - D^{-1/2} W D^{-1/2}; its smallest eigenvectors are the largest of A
@@ -276,11 +293,100 @@ def refine_boundaries(signal: Any, change_points: Any, radius: int, min_size: in
     return cps
 
 
-class SpectralSegmenter(BaseSegmenter):
-    """Segmentation by spectral clustering of sliding-window features (paper eq. 2).
+def _running_median(a: np.ndarray, size: int) -> np.ndarray:
+    """Centred running median of every column over ``size`` steps.
 
-    Draft: see the module docstring.
+    Exact for ``size <= 65``; beyond, the median of block medians (blocks of
+    ``size // 16`` steps), which keeps the cost ``O(T)`` for long windows.
     """
+    if size <= 65:
+        return median_filter(a, size=(size, 1), mode="nearest")
+    block = size // 16
+    n = a.shape[0]
+    n_blocks = -(-n // block)
+    padded = np.concatenate([a, np.repeat(a[-1:], n_blocks * block - n, axis=0)])
+    medians = np.median(padded.reshape(n_blocks, block, a.shape[1]), axis=1)
+    smoothed = median_filter(medians, size=(17, 1), mode="nearest")
+    return np.repeat(smoothed, block, axis=0)[:n]
+
+
+def quadrature_amplitude(level: np.ndarray, slope: np.ndarray) -> np.ndarray:
+    """Local amplitude ``A = sqrt(m² + (s / ω)²)`` of every channel from local level and slope.
+
+    For an oscillation ``a · sin(ωt)`` the local level is ``m ≈ a sin(ωt)`` and the slope
+    ``s ≈ a ω cos(ωt)``, so ``A ≈ |a|`` whatever the phase — a phase-invariant amplitude.
+    ``ω`` is estimated per channel, scale-free and robust to jumps, as
+    ``median|s| / median|m − median(m)|`` (the two medians agree for a sinusoid). For
+    non-oscillating channels ``A`` is a position–velocity energy in the channel's units.
+    """
+    centred = level - np.median(level, axis=0)
+    spread = np.median(np.abs(centred), axis=0)
+    rate = np.median(np.abs(slope), axis=0)
+    omega = np.where((spread > 0) & (rate > 0), rate / np.where(spread > 0, spread, 1.0), 1.0)
+    return np.sqrt(centred**2 + (slope / omega) ** 2)
+
+
+class SpectralSegmenter(BaseSegmenter):
+    """Segmentation by spectral clustering (paper eq. 2) of sliding-window features.
+
+    Pipeline, for one recording or several at once (then the states are shared):
+
+    1. Every channel is centred by its median and divided by its standard deviation
+       (pooled over the recordings), so channels in different units weigh the same.
+    2. Per-step features at the window lengths ``w0, 2 w0, 4 w0`` (``scales``; default
+       ``w0 = max(5, T_min // 100)``, a fixed fraction of the shortest recording):
+
+       * the phase-invariant local amplitude of :func:`quadrature_amplitude` (local
+         level and slope over ``w0``), running-median filtered over ``2 w0 + 1`` and
+         ``4 w0 + 1`` steps (robust to the spikes that jumps leave in a local slope);
+       * :func:`window_features` (local level, slope × w, amplitude about the local
+         trend) at ``2 w0`` and ``4 w0``.
+
+       Every feature is in the units of the scaled channel (no per-feature whitening,
+       which would blow up features that are pure noise).
+    3. :func:`spectral_state_labels` (eq. 2 affinity on a kNN graph, normalised
+       Laplacian, eigengap, k-means).
+    4. Runs shorter than ``min_duration`` (default ``w0``) merged into a neighbour
+       (:func:`~segpromp.segmentation.base.merge_short_segments`).
+    5. If ``refine``, every boundary moved by at most ``2 w0`` steps to where it best
+       splits the scaled raw signal (:func:`refine_boundaries`).
+
+    Memory and time are ``O(T (F + k))`` apart from the landmark graph, which is at most
+    ``max_landmarks`` steps; no ``T x T`` matrix is built.
+
+    Parameters
+    ----------
+    n_states : int, optional
+        Number of states; chosen by the eigengap when None.
+    scales : sequence of three int, optional
+        Window lengths ``(w0, w1, w2)`` in steps; default ``(w0, 2 w0, 4 w0)``.
+    min_duration : int, optional
+        Shortest segment kept, in steps; default ``w0``.
+    sigma, n_neighbors : optional
+        Passed to :func:`spectral_state_labels` (median kNN distance, ``O(log m)``).
+    max_states : int
+        Largest number of states the eigengap may choose.
+    refine : bool
+        Refine the boundaries on the raw signal.
+    max_landmarks : int
+        Most steps the affinity graph is built on (long recordings are subsampled).
+    random_state : None, int or RandomState
+        Seed of k-means.
+
+    Attributes
+    ----------
+    features_ : ndarray of shape (T, F), or list of them
+        The per-step features that were clustered.
+    spectral_info_ : dict
+        What :func:`spectral_state_labels` returned besides the labels.
+    scales_ : tuple of int
+        The window lengths used.
+    change_points_, labels_, segments_, n_recordings_, n_states_
+        See :class:`~segpromp.segmentation.base.BaseSegmenter`.
+    """
+
+    _per_recording_attributes = ("features_",)
+    _min_length = 8
 
     def __init__(
         self,
@@ -289,7 +395,9 @@ class SpectralSegmenter(BaseSegmenter):
         min_duration: int | None = None,
         sigma: float | None = None,
         n_neighbors: int | None = None,
+        max_states: int = 10,
         refine: bool = True,
+        max_landmarks: int = 1000,
         random_state: Any = None,
     ):
         self.n_states = n_states
@@ -297,31 +405,56 @@ class SpectralSegmenter(BaseSegmenter):
         self.min_duration = min_duration
         self.sigma = sigma
         self.n_neighbors = n_neighbors
+        self.max_states = max_states
         self.refine = refine
+        self.max_landmarks = max_landmarks
         self.random_state = random_state
 
+    def _check_scales(self, t_min: int) -> tuple[int, int, int]:
+        if self.scales is None:
+            w0 = max(5, t_min // 100)
+            return w0, 2 * w0, 4 * w0
+        scales = np.asarray(self.scales)
+        if scales.shape != (3,) or not np.issubdtype(scales.dtype, np.integer) or np.any(scales < 2):
+            raise ValidationError(f"scales must be three integer window lengths >= 2, got {self.scales!r}")
+        return tuple(int(v) for v in scales)
+
+    def _features(self, x: np.ndarray, scales: tuple[int, int, int]) -> np.ndarray:
+        w0, w1, w2 = scales
+        base = window_features(x, [w0])
+        d = x.shape[1]
+        amplitude = quadrature_amplitude(base[:, :d], base[:, d : 2 * d] / w0)
+        return np.concatenate(
+            [_running_median(amplitude, 2 * w0 + 1), _running_median(amplitude, 4 * w0 + 1),
+             window_features(x, [w1, w2])],
+            axis=1,
+        )
+
     def _fit_labels(self, recordings: list[np.ndarray]) -> list[np.ndarray]:
+        t_min = min(r.shape[0] for r in recordings)
+        scales = self._check_scales(t_min)
+        if self.min_duration is None:
+            min_duration = scales[0]
+        else:
+            min_duration = check_int(self.min_duration, "min_duration", minimum=1)
         pooled = np.concatenate(recordings)
-        centre = np.median(pooled, axis=0)
         spread = np.std(pooled, axis=0)
         spread[spread == 0] = 1.0
-        scaled = [(r - centre) / spread for r in recordings]
-        t_min = min(r.shape[0] for r in recordings)
-        scales = self.scales if self.scales is not None else [max(4, t_min // d) for d in (100, 50, 25)]
-        feats = [window_features(r, scales) for r in scaled]
+        scaled = [(r - np.median(pooled, axis=0)) / spread for r in recordings]
+        features = [self._features(x, scales) for x in scaled]
         labels, self.spectral_info_ = spectral_state_labels(
-            np.concatenate(feats), n_states=self.n_states, sigma=self.sigma,
+            np.concatenate(features), n_states=self.n_states, sigma=self.sigma,
             n_neighbors=self.n_neighbors, random_state=self.random_state,
+            max_states=self.max_states, max_landmarks=self.max_landmarks,
         )
-        labels = np.split(labels, np.cumsum([r.shape[0] for r in recordings])[:-1])
-        min_duration = self.min_duration if self.min_duration is not None else min(scales)
         out = []
-        for r, lab in zip(scaled, labels):
+        for x, lab in zip(scaled, np.split(labels, np.cumsum([r.shape[0] for r in recordings])[:-1])):
             lab = merge_short_segments(lab, min_duration)
             if self.refine:
-                cps = refine_boundaries(r, labels_to_change_points(lab), radius=min(scales))
-                segs = labels_to_segments(lab)
-                bounds = np.concatenate([[0], cps, [r.shape[0]]])
-                lab = np.repeat([s[2] for s in segs], np.diff(bounds))
+                cps = refine_boundaries(x, labels_to_change_points(lab), radius=2 * scales[0])
+                bounds = np.concatenate([[0], cps, [x.shape[0]]])
+                lab = np.repeat([seg[2] for seg in labels_to_segments(lab)], np.diff(bounds))
             out.append(lab)
+        self.features_ = features
+        self.scales_ = scales
         return out
