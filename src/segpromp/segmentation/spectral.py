@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from scipy import sparse
 from scipy.linalg import eigh
+from scipy.sparse.linalg import eigsh
 from scipy.ndimage import median_filter
 from sklearn.cluster import KMeans
 from sklearn.neighbors import NearestNeighbors
@@ -138,8 +139,10 @@ def spectral_state_labels(
     W = sparse.csr_matrix((weights.ravel(), (rows, ind.ravel())), shape=(m, m))
     W = W.maximum(W.T)  # symmetric kNN graph
     if temporal:
-        # link consecutive landmarks with their eq. (2) affinity too: keeps the graph connected
-        step = np.exp(-np.sum(np.diff(hl, axis=0) ** 2, axis=1) / (2.0 * sigma**2))
+        # link consecutive landmarks with the affinity of a typical neighbour pair (eq. 2 at
+        # distance σ): the graph is connected, and a normalised cut will not split off the
+        # few transitional steps around a jump as a state of their own
+        step = np.full(m - 1, np.exp(-0.5))
         chain = sparse.diags([step, step], [-1, 1], shape=(m, m), format="csr")
         W = W.maximum(chain)
     degree = np.asarray(W.sum(axis=1)).ravel()
@@ -147,7 +150,14 @@ def spectral_state_labels(
     # L_sym = I - D^{-1/2} W D^{-1/2}; its smallest eigenvectors are the largest of A
     A = sparse.diags(d_inv_sqrt) @ W @ sparse.diags(d_inv_sqrt)
     n_eig = min(m, max_states + 1)
-    values, vectors = eigh(A.toarray(), subset_by_index=[m - n_eig, m - 1])
+    if m <= 1000:
+        # dense and exact: Lanczos (below) can miss repeated eigenvalues of a disconnected graph
+        values, vectors = eigh(A.toarray(), subset_by_index=[m - n_eig, m - 1])
+    else:
+        # the largest eigenpairs of the sparse A; a fixed start vector keeps it deterministic
+        values, vectors = eigsh(A, k=n_eig, which="LA", v0=np.sqrt(degree) + 1e-3, tol=1e-8)
+        order = np.argsort(values)
+        values, vectors = values[order], vectors[:, order]
     eigenvalues = np.clip(1.0 - values[::-1], 0.0, 2.0)
     vectors = vectors[:, ::-1]
 
@@ -346,10 +356,13 @@ class SpectralSegmenter(BaseSegmenter):
        which would blow up features that are pure noise).
     3. :func:`spectral_state_labels` (eq. 2 affinity on a kNN graph, normalised
        Laplacian, eigengap, k-means).
-    4. Runs shorter than ``min_duration`` (default ``w0``) merged into a neighbour
+    4. Runs shorter than ``min_duration`` (default ``2 w0``, about the width of the
+       transition a jump leaves in the windowed features) merged into a neighbour
        (:func:`~segpromp.segmentation.base.merge_short_segments`).
     5. If ``refine``, every boundary moved by at most ``2 w0`` steps to where it best
-       splits the scaled raw signal (:func:`refine_boundaries`).
+       splits the scaled raw signal (:func:`refine_boundaries`); slivers shorter than
+       ``min_duration`` that two boundaries drawn to one jump leave are merged, and the
+       boundaries refined once more.
 
     Memory and time are ``O(T (F + k))`` apart from the landmark graph, which is at most
     ``max_landmarks`` steps; no ``T x T`` matrix is built.
@@ -419,29 +432,40 @@ class SpectralSegmenter(BaseSegmenter):
             raise ValidationError(f"scales must be three integer window lengths >= 2, got {self.scales!r}")
         return tuple(int(v) for v in scales)
 
-    def _features(self, x: np.ndarray, scales: tuple[int, int, int]) -> np.ndarray:
+    @staticmethod
+    def _features(scaled: list[np.ndarray], scales: tuple[int, int, int]) -> list[np.ndarray]:
         w0, w1, w2 = scales
-        base = window_features(x, [w0])
-        d = x.shape[1]
+        d = scaled[0].shape[1]
+        base = np.concatenate([window_features(x, [w0]) for x in scaled])
+        # pooled over the recordings, so that the amplitude means the same in each
         amplitude = quadrature_amplitude(base[:, :d], base[:, d : 2 * d] / w0)
-        return np.concatenate(
-            [_running_median(amplitude, 2 * w0 + 1), _running_median(amplitude, 4 * w0 + 1),
-             window_features(x, [w1, w2])],
-            axis=1,
-        )
+        splits = np.cumsum([x.shape[0] for x in scaled])[:-1]
+        return [
+            np.concatenate(
+                [_running_median(a, 2 * w0 + 1), _running_median(a, 4 * w0 + 1), window_features(x, [w1, w2])],
+                axis=1,
+            )
+            for x, a in zip(scaled, np.split(amplitude, splits))
+        ]
+
+    @staticmethod
+    def _refine(x: np.ndarray, labels: np.ndarray, radius: int) -> np.ndarray:
+        cps = refine_boundaries(x, labels_to_change_points(labels), radius=radius)
+        bounds = np.concatenate([[0], cps, [x.shape[0]]])
+        return np.repeat([seg[2] for seg in labels_to_segments(labels)], np.diff(bounds))
 
     def _fit_labels(self, recordings: list[np.ndarray]) -> list[np.ndarray]:
         t_min = min(r.shape[0] for r in recordings)
         scales = self._check_scales(t_min)
         if self.min_duration is None:
-            min_duration = scales[0]
+            min_duration = 2 * scales[0]
         else:
             min_duration = check_int(self.min_duration, "min_duration", minimum=1)
         pooled = np.concatenate(recordings)
         spread = np.std(pooled, axis=0)
         spread[spread == 0] = 1.0
         scaled = [(r - np.median(pooled, axis=0)) / spread for r in recordings]
-        features = [self._features(x, scales) for x in scaled]
+        features = self._features(scaled, scales)
         labels, self.spectral_info_ = spectral_state_labels(
             np.concatenate(features), n_states=self.n_states, sigma=self.sigma,
             n_neighbors=self.n_neighbors, random_state=self.random_state,
@@ -451,9 +475,9 @@ class SpectralSegmenter(BaseSegmenter):
         for x, lab in zip(scaled, np.split(labels, np.cumsum([r.shape[0] for r in recordings])[:-1])):
             lab = merge_short_segments(lab, min_duration)
             if self.refine:
-                cps = refine_boundaries(x, labels_to_change_points(lab), radius=2 * scales[0])
-                bounds = np.concatenate([[0], cps, [x.shape[0]]])
-                lab = np.repeat([seg[2] for seg in labels_to_segments(lab)], np.diff(bounds))
+                lab = self._refine(x, lab, 2 * scales[0])
+                # two boundaries drawn to the same jump leave a sliver: merge it, refine again
+                lab = self._refine(x, merge_short_segments(lab, min_duration), 2 * scales[0])
             out.append(lab)
         self.features_ = features
         self.scales_ = scales
