@@ -14,6 +14,7 @@ import numpy as np
 from scipy import sparse
 from scipy.linalg import eigh
 from scipy.sparse.linalg import eigsh
+from scipy.stats import f as f_distribution
 from scipy.ndimage import median_filter
 from sklearn.cluster import KMeans
 from sklearn.neighbors import NearestNeighbors
@@ -22,7 +23,8 @@ from .._validation import check_finite_array, check_int, check_random_state, che
 from ..exceptions import ValidationError
 from .base import BaseSegmenter, _check_change_points, labels_to_change_points, labels_to_segments, merge_short_segments
 
-__all__ = ["SpectralSegmenter", "spectral_state_labels", "refine_boundaries", "window_features", "quadrature_amplitude"]
+__all__ = ["SpectralSegmenter", "spectral_state_labels", "refine_boundaries", "window_features", "quadrature_amplitude",
+           "prune_boundaries"]
 
 
 def _int_seed(rng: np.random.RandomState) -> int:
@@ -236,6 +238,12 @@ def window_features(y: Any, scales: Any) -> np.ndarray:
     return np.concatenate(out, axis=1)
 
 
+def _prefix_sums(x: np.ndarray) -> list[np.ndarray]:
+    """Cumulative sums of ``t, t², x, t x, x²`` (``t`` centred) for O(1) line fits of any stretch."""
+    t = (np.arange(x.shape[0], dtype=np.float64) - x.shape[0] / 2.0)[:, None]
+    return [np.concatenate([np.zeros((1, v.shape[1])), np.cumsum(v, axis=0)]) for v in (t, t * t, x, t * x, x * x)]
+
+
 def _piecewise_linear_sse(prefix: list[np.ndarray], lo: int, hi: int) -> float:
     """Residual sum of squares of one least-squares line per channel over ``[lo, hi)``."""
     s0 = hi - lo
@@ -282,12 +290,7 @@ def refine_boundaries(signal: Any, change_points: Any, radius: int, min_size: in
     cps = _check_change_points(change_points, n).copy()
     if cps.size == 0 or radius == 0:
         return cps
-    t = (np.arange(n, dtype=np.float64) - n / 2.0)[:, None]
-
-    def cumulative(v: np.ndarray) -> np.ndarray:
-        return np.concatenate([np.zeros((1, v.shape[1])), np.cumsum(v, axis=0)])
-
-    prefix = [cumulative(v) for v in (t, t * t, x, t * x, x * x)]
+    prefix = _prefix_sums(x)
     for i, c in enumerate(cps):
         a = cps[i - 1] if i > 0 else 0
         b = cps[i + 1] if i + 1 < cps.size else n
@@ -301,6 +304,58 @@ def refine_boundaries(signal: Any, change_points: Any, radius: int, min_size: in
         ]
         cps[i] = first + int(np.argmin(costs))
     return cps
+
+
+def prune_boundaries(signal: Any, change_points: Any, radius: int, alpha: float = 0.01) -> np.ndarray:
+    """Keep only the change points where a split of the raw signal is statistically significant.
+
+    Each change point ``c`` is tested on the stretch ``[max(a, c - 2 radius),
+    min(b, c + 2 radius))`` (``a`` the last kept change point, ``b`` the next one) by an
+    F-test of "one least-squares line per channel" against "two lines split at ``c``"
+    (``2D + 1`` extra parameters counting the location). Comparing against the split's
+    own residual makes the test scale-free and tolerant of a smooth signal that a line
+    fits only roughly. The level is Bonferroni-corrected for the ``T`` positions where a
+    boundary could have been placed, ``alpha / T``, so ``alpha`` bounds the chance of
+    keeping any spurious boundary in a stationary stretch.
+
+    Parameters
+    ----------
+    signal : array-like of shape (T,) or (T, D)
+        The raw (scaled) signal.
+    change_points : array-like of int
+        Sorted, strictly inside ``(0, T)``.
+    radius : int
+        Half the tested stretch is ``2 radius`` steps.
+    alpha : float
+        Family-wise significance level in ``(0, 1)``.
+
+    Returns
+    -------
+    ndarray of int
+        The kept change points (a subset, in order).
+    """
+    x = check_trajectory(signal, "signal")
+    n, d = x.shape
+    radius = check_int(radius, "radius", minimum=1)
+    alpha = check_real(alpha, "alpha", minimum=0.0, maximum=1.0, strict=True)
+    cps = _check_change_points(change_points, n)
+    prefix = _prefix_sums(x)
+    extra, full = 2 * d + 1, 4 * d + 1
+    kept: list[int] = []
+    for i, c in enumerate(cps):
+        a = kept[-1] if kept else 0
+        b = int(cps[i + 1]) if i + 1 < cps.size else n
+        lo, hi = max(a, int(c) - 2 * radius), min(b, int(c) + 2 * radius)
+        split = _piecewise_linear_sse(prefix, lo, int(c)) + _piecewise_linear_sse(prefix, int(c), hi)
+        gain = _piecewise_linear_sse(prefix, lo, hi) - split
+        dof = (hi - lo) * d - full
+        if dof < 1:
+            kept.append(int(c))  # too short to test: keep
+            continue
+        statistic = (gain / extra) / max(split / dof, np.finfo(float).tiny)
+        if statistic > f_distribution.ppf(1.0 - alpha / n, extra, dof):
+            kept.append(int(c))
+    return np.asarray(kept, dtype=np.intp)
 
 
 def _running_median(a: np.ndarray, size: int) -> np.ndarray:
@@ -363,6 +418,9 @@ class SpectralSegmenter(BaseSegmenter):
        splits the scaled raw signal (:func:`refine_boundaries`); slivers shorter than
        ``min_duration`` that two boundaries drawn to one jump leave are merged, and the
        boundaries refined once more.
+    6. Unless ``alpha`` is None, boundaries where splitting the raw signal is not
+       significant (:func:`prune_boundaries`, level ``alpha / T``) are dropped; the merged
+       stretch takes the label of its longest part.
 
     Memory and time are ``O(T (F + k))`` apart from the landmark graph, which is at most
     ``max_landmarks`` steps; no ``T x T`` matrix is built.
@@ -381,6 +439,9 @@ class SpectralSegmenter(BaseSegmenter):
         Largest number of states the eigengap may choose.
     refine : bool
         Refine the boundaries on the raw signal.
+    alpha : float or None
+        Family-wise level of the boundary test of :func:`prune_boundaries`; None keeps
+        every boundary.
     max_landmarks : int
         Most steps the affinity graph is built on (long recordings are subsampled).
     random_state : None, int or RandomState
@@ -410,6 +471,7 @@ class SpectralSegmenter(BaseSegmenter):
         n_neighbors: int | None = None,
         max_states: int = 10,
         refine: bool = True,
+        alpha: float | None = 0.01,
         max_landmarks: int = 1000,
         random_state: Any = None,
     ):
@@ -420,6 +482,7 @@ class SpectralSegmenter(BaseSegmenter):
         self.n_neighbors = n_neighbors
         self.max_states = max_states
         self.refine = refine
+        self.alpha = alpha
         self.max_landmarks = max_landmarks
         self.random_state = random_state
 
@@ -449,6 +512,32 @@ class SpectralSegmenter(BaseSegmenter):
         ]
 
     @staticmethod
+    def _prune(x: np.ndarray, labels: np.ndarray, radius: int, alpha: float) -> np.ndarray:
+        """Drop insignificant boundaries.
+
+        A merged stretch takes the label of its longest part among those whose label
+        differs from both neighbouring stretches (so that kept boundaries stay), else of
+        its longest part.
+        """
+        segments = labels_to_segments(labels)
+        kept = set(prune_boundaries(x, labels_to_change_points(labels), radius, alpha).tolist())
+        groups: list[list[tuple[int, int, int]]] = [[segments[0]]]
+        for seg in segments[1:]:
+            if seg[0] in kept:
+                groups.append([seg])
+            else:
+                groups[-1].append(seg)
+        out = labels.copy()
+        previous = None
+        for j, group in enumerate(groups):
+            following = groups[j + 1][0][2] if j + 1 < len(groups) else None
+            allowed = [g for g in group if g[2] not in (previous, following)] or group
+            label = max(allowed, key=lambda g: g[1] - g[0])[2]
+            out[group[0][0] : group[-1][1]] = label
+            previous = label
+        return out
+
+    @staticmethod
     def _refine(x: np.ndarray, labels: np.ndarray, radius: int) -> np.ndarray:
         cps = refine_boundaries(x, labels_to_change_points(labels), radius=radius)
         bounds = np.concatenate([[0], cps, [x.shape[0]]])
@@ -461,6 +550,7 @@ class SpectralSegmenter(BaseSegmenter):
             min_duration = 2 * scales[0]
         else:
             min_duration = check_int(self.min_duration, "min_duration", minimum=1)
+        alpha = None if self.alpha is None else check_real(self.alpha, "alpha", minimum=0.0, maximum=1.0, strict=True)
         pooled = np.concatenate(recordings)
         spread = np.std(pooled, axis=0)
         spread[spread == 0] = 1.0
@@ -478,6 +568,8 @@ class SpectralSegmenter(BaseSegmenter):
                 lab = self._refine(x, lab, 2 * scales[0])
                 # two boundaries drawn to the same jump leave a sliver: merge it, refine again
                 lab = self._refine(x, merge_short_segments(lab, min_duration), 2 * scales[0])
+            if self.alpha is not None:
+                lab = self._prune(x, lab, 2 * scales[0], alpha)
             out.append(lab)
         self.features_ = features
         self.scales_ = scales
