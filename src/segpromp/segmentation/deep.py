@@ -34,7 +34,7 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    ``1e-3``): scale-free, and less prone than the absolute gap to splitting one slowly
    drifting phase into several states. All recordings are clustered together, so
    labels agree across recordings.
-5. Runs shorter than ``min_duration`` (default: ``w`` or 2 % of ``T_min``, whichever is
+5. Runs shorter than ``min_duration`` (default: ``w`` or 5 % of ``T_min``, whichever is
    larger) are merged into a neighbour, and
    the change points are refined on the raw signal
    (:func:`~segpromp.segmentation.spectral.refine_boundaries`).
@@ -220,8 +220,9 @@ class DeepSegmenter(BaseSegmenter):
         Most windows the autoencoder is trained on (a random subsample); every window is
         embedded afterwards.
     min_duration : int, optional
-        Shortest segment in steps; when None, the larger of the window and 2 % of the
-        shortest recording.
+        Shortest segment in steps; when None, the larger of the window and 5 % of the
+        shortest recording (a prior: a phase is not shorter than a twentieth of the
+        recording; set it for recordings with many short phases).
     refine : bool
         Refine the change points on the raw signal.
     device : str
@@ -524,8 +525,8 @@ class DeepSegmenter(BaseSegmenter):
         window_labels = np.split(np.asarray(window_labels), np.cumsum([h.shape[0] for h in hidden])[:-1])
         if p["min_duration"] is not None:
             min_duration = p["min_duration"]
-        else:  # a phase lasts at least one window and 2 % of the shortest recording
-            min_duration = max(window, min(h.shape[0] * stride for h in hidden) // 50)
+        else:  # a phase lasts at least one window and 5 % of the shortest recording
+            min_duration = max(window, min(h.shape[0] * stride for h in hidden) // 20)
         labels = []
         for rec, lab in zip(scaled, window_labels):
             n = rec.shape[0]
