@@ -172,7 +172,7 @@ def markdown(results: dict[str, Any]) -> str:
     head = "| method | " + " | ".join(f"{s} covering | {s} F1 | {s} s" for s in suites) + " |"
     sep = "|---|" + "---|---|---|" * len(suites)
     rows = [head, sep]
-    for method in METHODS:
+    for method in [m for m in METHODS if any(m in results["suites"][s] for s in suites)]:
         cells = []
         for s in suites:
             r = results["suites"][s].get(method)
