@@ -8,6 +8,7 @@ from segpromp.exceptions import ValidationError
 from segpromp.segmentation import SpectralSegmenter
 from segpromp.segmentation.base import labels_to_change_points, labels_to_segments
 from segpromp.segmentation.spectral import (
+    prune_boundaries,
     quadrature_amplitude,
     refine_boundaries,
     spectral_state_labels,
@@ -157,3 +158,28 @@ def test_segmentation_invariants(seed, n):
     assert np.all(np.diff(cps) > 0) and np.all((cps > 0) & (cps < n))
     assert np.array_equal(labels_to_change_points(seg.labels_), cps)
     assert seg.segments_ == labels_to_segments(seg.labels_)
+
+
+def test_prune_boundaries_keeps_real_and_drops_spurious():
+    y = two_state(change=350)
+    assert prune_boundaries(y, [150, 350, 500], radius=20).tolist() == [350]
+    assert prune_boundaries(y, [], radius=20).size == 0
+    with pytest.raises(ValidationError, match="alpha"):
+        prune_boundaries(y, [350], radius=20, alpha=0.0)
+    with pytest.raises(ValidationError, match="radius"):
+        prune_boundaries(y, [350], radius=0)
+
+
+def test_alpha_none_keeps_more_boundaries():
+    _, y, _ = sp.datasets.paper_trajectory(random_state=7)
+    pruned = SpectralSegmenter(random_state=0).fit(y).change_points_
+    unpruned = SpectralSegmenter(alpha=None, random_state=0).fit(y).change_points_
+    assert set(pruned.tolist()) <= set(unpruned.tolist()) or pruned.size < unpruned.size
+    with pytest.raises(ValidationError, match="alpha"):
+        SpectralSegmenter(alpha=2.0).fit(y)
+
+
+def test_paper_trajectory_covering_beats_the_baseline():
+    _, y, truth = sp.datasets.paper_trajectory(random_state=1)
+    seg = SpectralSegmenter(random_state=0).fit(y)
+    assert sp.metrics.covering(truth.change_points, seg.change_points_, y.size) > 0.75

@@ -79,6 +79,13 @@ def spectral_state_labels(
         Largest number of states the eigengap may choose.
     max_landmarks : int
         Most steps the graph is built on.
+    temporal : bool
+        Also link consecutive landmarks (rows are time steps in order), with the affinity
+        ``exp(-1/2)`` of a neighbour pair at distance σ: the graph is then connected, and
+        a few transitional steps around a jump do not become a state of their own.
+    exclusion : int
+        Neighbours closer than this many steps in time are not linked (trivial matches of
+        overlapping windows); 0 links any neighbours.
 
     Returns
     -------
@@ -93,6 +100,7 @@ def spectral_state_labels(
         raise ValidationError(f"features must have at least 2 rows (time steps), got shape {h.shape}")
     max_states = check_int(max_states, "max_states", minimum=1)
     max_landmarks = check_int(max_landmarks, "max_landmarks", minimum=2)
+    exclusion = check_int(exclusion, "exclusion", minimum=0)
     rng = check_random_state(random_state)
 
     if n_steps > max_landmarks:
@@ -152,8 +160,9 @@ def spectral_state_labels(
     # L_sym = I - D^{-1/2} W D^{-1/2}; its smallest eigenvectors are the largest of A
     A = sparse.diags(d_inv_sqrt) @ W @ sparse.diags(d_inv_sqrt)
     n_eig = min(m, max_states + 1)
-    if m <= 1000:
-        # dense and exact: Lanczos (below) can miss repeated eigenvalues of a disconnected graph
+    if m <= 200 or (not temporal and m <= 1000):
+        # dense and exact: Lanczos (below) can miss repeated eigenvalues of a disconnected
+        # graph (the temporal links keep the graph connected)
         values, vectors = eigh(A.toarray(), subset_by_index=[m - n_eig, m - 1])
     else:
         # the largest eigenpairs of the sparse A; a fixed start vector keeps it deterministic
