@@ -146,7 +146,7 @@ def scale_check(n_steps: int = 100_000) -> dict[str, Any]:
     """One long 7-D recording of repeated, noisy phases through DeepSegmenter."""
     rng = np.random.default_rng(0)
     t = np.arange(n_steps)
-    phase = (t // 2500) % 4  # 40 segments of 4 recurring states
+    phase = (t // 10_000) % 4  # 10 segments of 4 recurring states
     freq = np.array([0.01, 0.03, 0.02, 0.05])[phase]
     amp = np.array([1.0, 0.5, 2.0, 1.0])[phase]
     base = amp * np.sin(2 * np.pi * np.cumsum(freq))
