@@ -16,8 +16,11 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
 2. **Autoencoder with the manifold term** (eq. 1), ``L = L_recon + λ ‖∇_M f(x)‖²``,
    trained on at most ``max_train_windows`` randomly chosen windows. ``L_recon`` is the
    mean squared reconstruction error divided by the mean input variance. The manifold
-   term is the graph-Laplacian smoothness of the encoder ``f`` on a k-nearest-neighbour
-   graph of the training windows: see :func:`manifold_penalty`.
+   term is the graph-Laplacian smoothness of the encoder ``f`` on the
+   ``n_neighbors``-nearest-neighbour graph of the training windows (Euclidean, on the
+   standardised inputs), with self-tuning weights ``W_ij = exp(-‖x_i - x_j‖² / (σ_i σ_j))``,
+   ``σ_i`` the distance of window ``i`` to its k-th neighbour; each mini-batch evaluates
+   it on the edges of its windows: see :func:`manifold_penalty` for the exact formula.
 3. **RNN.** A bidirectional GRU reads the sequence of (standardised) embeddings. Its
    self-supervised objective: the forward state ``h→_t`` predicts the embedding one
    window ahead, ``e_{t+k}``, and the backward state ``h←_t`` the embedding one window
@@ -32,12 +35,14 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    ``n_states`` is given, the number of states is the relative eigengap of the
    normalised Laplacian, ``K = argmax_{K >= 2} λ_{K+1} / λ_K`` (``λ_K`` floored at
    ``1e-3``): scale-free, and less prone than the absolute gap to splitting one slowly
-   drifting phase into several states. All recordings are clustered together, so
-   labels agree across recordings.
+   drifting phase into several states (it never chooses a single state: a recording
+   with one phase relies on the minimum duration below). All recordings are clustered
+   together, so labels agree across recordings.
 5. Runs shorter than ``min_duration`` (default: ``w`` or 5 % of ``T_min``, whichever is
-   larger) are merged into a neighbour, and
-   the change points are refined on the raw signal
-   (:func:`~segpromp.segmentation.spectral.refine_boundaries`).
+   larger) are merged into a neighbour, the change points are refined within ``w``
+   steps on the scaled signal
+   (:func:`~segpromp.segmentation.spectral.refine_boundaries`), and runs the refinement
+   made too short are merged again.
 
 Memory is ``O(T·k)``: no ``T x T`` matrix is built anywhere.
 """
