@@ -150,7 +150,7 @@ def test_bad_input():
 
 
 @settings(max_examples=15, deadline=None)
-@given(st.integers(0, 10_000), st.integers(40, 160))
+@given(st.integers(0, 10_000), st.integers(8, 160))
 def test_segmentation_invariants(seed, n):
     y = np.random.RandomState(seed).normal(size=(n, 2)).cumsum(axis=0)
     seg = SpectralSegmenter(random_state=0).fit(y)

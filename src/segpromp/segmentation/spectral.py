@@ -17,6 +17,7 @@ from scipy.sparse.linalg import eigsh
 from scipy.stats import f as f_distribution
 from scipy.ndimage import median_filter
 from sklearn.cluster import KMeans
+from threadpoolctl import threadpool_limits
 from sklearn.neighbors import NearestNeighbors
 
 from .._validation import check_finite_array, check_int, check_random_state, check_real, check_trajectory
@@ -183,7 +184,9 @@ def spectral_state_labels(
         norms = np.linalg.norm(embedding, axis=1, keepdims=True)
         embedding = embedding / np.maximum(norms, np.finfo(float).tiny)
         km = KMeans(n_clusters=n_states, n_init=10, random_state=_int_seed(rng))
-        landmark_labels = km.fit_predict(embedding).astype(np.intp)
+        # at most a few thousand small rows: one thread is fastest and never oversubscribes
+        with threadpool_limits(limits=1, user_api="openmp"):
+            landmark_labels = km.fit_predict(embedding).astype(np.intp)
 
     if m == n_steps:
         labels = landmark_labels
