@@ -26,7 +26,6 @@ Usage: ``python benchmarks/context_adapt.py [--quick] [--out FILE.json]``
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 import warnings
@@ -37,6 +36,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 import segpromp as sp
+from _common import emit
 from segpromp.adapt_demo import disturbed_paper_family, disturbed_paper_trajectory
 
 
@@ -292,12 +292,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "latency": latency(3000, 200) if args.quick else latency(20000, 1000),
         "avoidance": avoidance(5 if args.quick else 25),
     }
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text)
-    return result
+    return emit(result, args.out)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ Usage: ``python benchmarks/library.py [--quick] [--out FILE.json]``
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -24,6 +23,7 @@ from typing import Any
 import numpy as np
 
 import segpromp as sp
+from _common import emit
 from segpromp.segmentation.base import BaseSegmenter, change_points_to_labels
 
 
@@ -74,12 +74,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     ours, base = result["methods"]["segpromp library"], result["methods"]["paper baseline"]
     result["ratio_baseline_over_library_mse_vs_clean"] = base["median_mse_vs_clean"] / ours["median_mse_vs_clean"]
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text)
-    return result
+    return emit(result, args.out)
 
 
 if __name__ == "__main__":

@@ -16,7 +16,6 @@ Usage: ``python benchmarks/promp.py [--quick] [--out FILE.json]``
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 import tracemalloc
@@ -26,6 +25,7 @@ from typing import Any, Callable
 import numpy as np
 
 import segpromp as sp
+from _common import emit
 
 
 def progress(message: str) -> None:
@@ -172,12 +172,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "scale": scale(100, 1000) if args.quick else scale(500, 5000),
         "lasa": lasa(5 if args.quick else None),
     }
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text)
-    return result
+    return emit(result, args.out)
 
 
 if __name__ == "__main__":
