@@ -7,20 +7,21 @@ installed, ClaSP (claspy ``BinaryClaSPSegmentation`` with its defaults) and rupt
 JSON: mean covering, mean F1 (margin 0.01) and mean seconds per recording for each method,
 plus the ratio of SpectralSegmenter's covering to each peer's.
 
-    python benchmarks/segmentation_paper.py [--quick] [--quiet]
+    python benchmarks/segmentation_paper.py [--quick] [--quiet] [--out FILE.json]
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
 import segpromp as sp
+from _common import emit
 from segpromp.segmentation import PeakKMeansSegmenter, SpectralSegmenter, metrics
 
 
@@ -58,10 +59,11 @@ def _methods() -> dict[str, Callable[[np.ndarray, int], np.ndarray]]:
     return methods
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="seeds 0..4 instead of 0..19")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args(argv)
     seeds = range(5 if args.quick else 20)
     methods = _methods()
@@ -91,9 +93,8 @@ def main(argv: list[str] | None = None) -> int:
         },
         "target_covering_spectral": 0.80,
     }
-    print(json.dumps(result, indent=2))
-    return 0
+    return emit(result, args.out)
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    main()
