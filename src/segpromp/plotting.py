@@ -106,7 +106,7 @@ def plot_paper_segmentation(
     _change_point_lines(top, t, baseline_change_points, true_change_points)
     top.set_ylabel("|y|")
     top.set_title("Fig. 2 — paper baseline: find_peaks(|y|, height=std) + KMeans(3)")
-    top.legend(loc="upper right", fontsize=7, ncol=3)
+    top.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     labels = np.asarray(labels)
     bounds = np.concatenate([[0], np.asarray(change_points, dtype=int), [len(y)]])
     for start, stop in zip(bounds[:-1], bounds[1:]):
@@ -116,7 +116,7 @@ def plot_paper_segmentation(
     bottom.set_xlabel("t [rad]")
     bottom.set_ylabel("y")
     bottom.set_title("segpromp: spectral segmentation (eq. 2), states shaded")
-    bottom.legend(loc="upper right", fontsize=7)
+    bottom.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     fig.tight_layout()
     return fig
 
