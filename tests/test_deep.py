@@ -11,7 +11,7 @@ torch = pytest.importorskip("torch", reason="torch (extra segpromp[deep]) is not
 
 from segpromp.exceptions import ValidationError  # noqa: E402
 from segpromp.segmentation.base import labels_to_change_points, labels_to_segments  # noqa: E402
-from segpromp.segmentation.deep import DeepSegmenter, dominant_period, manifold_penalty  # noqa: E402
+from segpromp.segmentation.deep import DeepSegmenter, _raw_features, dominant_period, manifold_penalty  # noqa: E402
 
 FAST = dict(epochs=4, window=16, latent_dim=4, hidden_dim=8, max_train_windows=256, verbose=False)
 
@@ -71,6 +71,18 @@ def test_dominant_period_of_a_sine() -> None:
     t = np.arange(1000)
     x = np.sin(2 * np.pi * t / 50)[:, None]
     assert dominant_period([x]) == 50
+
+
+def test_raw_features_one_row_per_window_and_amplitude_phase_invariant() -> None:
+    t = np.arange(1000)
+    amp = np.where(t < 500, 1.0, 0.3)
+    x = (amp * np.sin(2 * np.pi * t / 100))[:, None]
+    (f,) = _raw_features([x], 10)
+    assert f.shape == (100, 4)  # amplitude + level, slope, spread of one channel
+    amplitude = f[:, 0]
+    # within each half the quadrature amplitude is about constant, and it tells the halves apart
+    assert np.ptp(amplitude[10:40]) < 0.25 * amplitude[10:40].mean()
+    assert amplitude[10:40].mean() > 2.0 * amplitude[60:90].mean()
 
 
 def test_contract_invariants() -> None:

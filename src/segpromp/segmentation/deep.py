@@ -28,8 +28,13 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    error. So ``h_t = [h→_t, h←_t]`` summarises the motion before and after ``t``.
    The RNN is trained on random sub-sequences and run on overlapping chunks in one batch.
 4. **Spectral clustering** of the hidden states (averaged over one window, which
-   removes the within-period oscillation of periodic motion) with the eq. (2)
-   machinery of :func:`~segpromp.segmentation.spectral.spectral_state_labels`: Gaussian
+   removes the within-period oscillation of periodic motion) joined with raw-signal
+   descriptors at the same centres (the phase-invariant quadrature amplitude and the
+   local level, slope and spread over ``2 s`` steps, see :func:`_raw_features`): they
+   keep apart adjacent phases that differ only in amplitude, which the learned states
+   may blur. Each of the two blocks is z-scored per column and scaled to a total
+   variance of 1, so both weigh the same whatever their sizes. They are clustered
+   with the eq. (2) machinery of :func:`~segpromp.segmentation.spectral.spectral_state_labels`: Gaussian
    affinity on a sparse kNN graph of at most 800 states evenly spaced in time (the
    others take the state of their nearest one), σ by its heuristic (median kNN distance). Unless
    ``n_states`` is given, the number of states is the relative eigengap of the
@@ -39,8 +44,9 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    with one phase relies on the minimum duration below). All recordings are clustered
    together, so labels agree across recordings.
 5. Runs shorter than ``min_duration`` (default: ``w`` or 5 % of ``T_min``, whichever is
-   larger) are merged into a neighbour, the change points are refined within ``w``
-   steps on the scaled signal
+   larger) are merged into a neighbour, the change points are refined within ``w / 2``
+   steps (a window-centred descriptor changes over the ``w`` steps around a change, so
+   the change lies within half a window of where the labels switch) on the scaled signal
    (:func:`~segpromp.segmentation.spectral.refine_boundaries`), and runs the refinement
    made too short are merged again.
 
@@ -517,8 +523,9 @@ class DeepSegmenter(BaseSegmenter):
 
         # average the states over one window: removes the within-period oscillation
         features = [uniform_filter1d(h, size=horizon, axis=0, mode="nearest") for h in hidden]
-        joint = np.concatenate(features)
-        joint = (joint - joint.mean(axis=0)) / (joint.std(axis=0) + 1e-12)
+        learned = _standardised_block(np.concatenate(features))
+        raw = _standardised_block(np.concatenate(_raw_features(scaled, stride)))
+        joint = np.concatenate([learned, raw], axis=1)
         seed = int(rng.randint(0, 2**31 - 1))
         cluster = dict(random_state=seed, max_landmarks=_LANDMARKS)
         window_labels, info = spectral_state_labels(joint, n_states=p["n_states"], **cluster)  # eq. (2)
@@ -541,10 +548,42 @@ class DeepSegmenter(BaseSegmenter):
             if self.refine:
                 cps = labels_to_change_points(step_labels)
                 if cps.size:
-                    refined = refine_boundaries(rec, cps, radius=window)
+                    refined = refine_boundaries(rec, cps, radius=max(1, window // 2))
                     step_labels = merge_short_segments(_relabel_at(step_labels, cps, refined), min_duration)
             labels.append(step_labels)
         return labels
+
+
+def _standardised_block(features: np.ndarray) -> np.ndarray:
+    """Columns z-scored, then divided by ``sqrt(n_columns)``: the block's total variance is 1."""
+    z = (features - features.mean(axis=0)) / (features.std(axis=0) + 1e-12)
+    return z / math.sqrt(features.shape[1])
+
+
+def _raw_features(scaled: list[np.ndarray], stride: int) -> list[np.ndarray]:
+    """Raw-signal descriptors at the window centres (every ``stride`` steps) of each recording.
+
+    With ``w0 = max(2, stride)``: the phase-invariant amplitude of
+    :func:`~segpromp.segmentation.spectral.quadrature_amplitude` (local level and slope over
+    ``w0``, its frequency pooled over the recordings) averaged over ``2 w0`` steps, and
+    :func:`~segpromp.segmentation.spectral.window_features` (level, slope, spread about the
+    trend) over ``2 w0`` steps.
+    """
+    from scipy.ndimage import uniform_filter1d
+
+    from .spectral import quadrature_amplitude, window_features
+
+    w0 = max(2, stride)
+    d = scaled[0].shape[1]
+    base = np.concatenate([window_features(x, [w0]) for x in scaled])
+    amplitude = quadrature_amplitude(base[:, :d], base[:, d : 2 * d] / w0)
+    out = []
+    for x, a in zip(scaled, np.split(amplitude, np.cumsum([x.shape[0] for x in scaled])[:-1])):
+        per_step = np.concatenate(
+            [uniform_filter1d(a, size=2 * w0, axis=0, mode="nearest"), window_features(x, [2 * w0])], axis=1
+        )
+        out.append(per_step[::stride])
+    return out
 
 
 def _relative_eigengap(eigenvalues: np.ndarray) -> int:
