@@ -141,6 +141,17 @@ class ContextualProMP(BaseEstimator):
         self.random_state = random_state
 
     # ------------------------------------------------------------------ fitting
+    def _promp_estimator(self) -> ProMP:
+        """An unfitted ProMP with this model's basis and prior settings."""
+        return ProMP(
+            n_basis=self.n_basis,
+            width=self.width,
+            normalized=self.normalized,
+            reg=self.reg,
+            prior_strength=self.prior_strength,
+            prior_scale=self.prior_scale,
+        )
+
     def fit(self, Y: Any, contexts: Any, t: Any = None) -> ContextualProMP:
         """Learn the weight distribution as a function of the context.
 
@@ -161,14 +172,7 @@ class ContextualProMP(BaseEstimator):
             raise ValidationError(f"method must be one of {_METHODS}, got {self.method!r}")
         n_restarts = check_int(self.n_restarts_optimizer, "n_restarts_optimizer", minimum=0)
         rng = check_random_state(self.random_state)
-        promp = ProMP(
-            n_basis=self.n_basis,
-            width=self.width,
-            normalized=self.normalized,
-            reg=self.reg,
-            prior_strength=self.prior_strength,
-            prior_scale=self.prior_scale,
-        ).fit(Y, t)
+        promp = self._promp_estimator().fit(Y, t)
         weights = promp.weights_
         n_demos = weights.shape[0]
         ctx = check_finite_array(contexts, "contexts", ndim=(1, 2))
@@ -380,14 +384,7 @@ class ContextualProMP(BaseEstimator):
             model = cls(**params)
             if model.method not in _METHODS:
                 raise ValueError(f"unknown method {model.method!r}")
-            promp = ProMP(
-                n_basis=model.n_basis,
-                width=model.width,
-                normalized=model.normalized,
-                reg=model.reg,
-                prior_strength=model.prior_strength,
-                prior_scale=model.prior_scale,
-            )
+            promp = model._promp_estimator()
             promp.basis_ = GaussianBasis(model.n_basis, model.width, model.normalized)
             promp.weights_ = check_finite_array(arrays["weights"], "weights", ndim=2)
             promp.weight_mean_ = check_finite_array(arrays["weight_mean"], "weight_mean", ndim=1)
