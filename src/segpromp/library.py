@@ -47,7 +47,7 @@ class PrimitiveLibrary(BaseEstimator):
 
     Parameters
     ----------
-    segmenter : segmenter estimator, optional
+    segmenter : BaseSegmenter, optional
         Any segpromp segmenter (cloned before fitting). Default:
         ``SpectralSegmenter(random_state=random_state)``.
     n_basis : int, optional
@@ -110,7 +110,7 @@ class PrimitiveLibrary(BaseEstimator):
             from .segmentation.spectral import SpectralSegmenter
 
             segmenter = SpectralSegmenter(random_state=self.random_state)
-        elif isinstance(self.segmenter, BaseSegmenter) or hasattr(self.segmenter, "fit"):
+        elif isinstance(self.segmenter, BaseSegmenter):
             segmenter = clone(self.segmenter)
         else:
             raise ValidationError(f"segmenter must be a segpromp segmenter, got {type(self.segmenter).__name__}")

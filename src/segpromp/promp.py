@@ -14,7 +14,8 @@ cost is linear in the number of demonstrations and of time steps.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Iterator
+from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 from scipy import linalg
@@ -186,8 +187,8 @@ class ProMP(BaseEstimator):
         for start in range(0, shape[0], step):
             yield start, min(shape[0], start + step)
 
-    def _residual_groups(self, demos: Demonstrations, basis: GaussianBasis) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """Yield ``(phi, Y)`` pairs: a basis matrix and a ``(n, T, D)`` batch of demonstrations sharing it."""
+    def _batches(self, demos: Demonstrations, basis: GaussianBasis) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Yield ``(phi, Y)``: a basis matrix and a ``(n, T, D)`` batch of demonstrations sharing it (chunked)."""
         if demos.stacked is not None:
             phi = basis(demos.phases[0])
             for start, stop in self._chunks(demos.stacked.shape):
@@ -431,7 +432,7 @@ class ProMP(BaseEstimator):
         precision = 1.0 / self.noise_var_
         result = np.empty(demos.n_demos)
         offset = 0
-        for phi, batch in self._residual_groups(demos, self.basis_):
+        for phi, batch in self._batches(demos, self.basis_):
             n, steps = batch.shape[0], batch.shape[1]
             gram = phi.T @ phi
             # Sᵀ AᵀΛ⁻¹A S with A = blockdiag(Φ), never formed
