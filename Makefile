@@ -19,8 +19,14 @@ $(VENV)/.test: $(VENV)/.base
 	$(PY) -m pip install -q -e ".[deep,plot,data,test]"
 	touch $@
 
-$(VENV)/.bench: $(VENV)/.base
-	$(PY) -m pip install -q -e ".[deep,plot,data,bench]"
+# The peers (claspy pulls numba, which caps numpy) get their own environment, so that the
+# test environment stays the one CI builds.
+BENCH_VENV ?= .venv-bench
+BENCH_ARGS ?=
+$(BENCH_VENV)/.bench: pyproject.toml
+	$(PYTHON) -m venv $(BENCH_VENV)
+	$(BENCH_VENV)/bin/python -m pip install -q $(TORCH)
+	$(BENCH_VENV)/bin/python -m pip install -q -e ".[deep,plot,data,bench]"
 	touch $@
 
 demo: $(VENV)/.base
@@ -29,8 +35,8 @@ demo: $(VENV)/.base
 test: $(VENV)/.test
 	$(PY) -m pytest -q
 
-bench: $(VENV)/.bench
-	$(PY) benchmarks/run_all.py --out results/bench
+bench: $(BENCH_VENV)/.bench
+	$(BENCH_VENV)/bin/python benchmarks/run_all.py --out results/bench $(BENCH_ARGS)
 
 clean:
-	rm -rf $(VENV) results
+	rm -rf $(VENV) $(BENCH_VENV) results
