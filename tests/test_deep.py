@@ -169,6 +169,8 @@ def test_cuda_falls_back_with_a_warning_when_unavailable() -> None:
         ({"n_states": 0}, "n_states"),
         ({"learning_rate": 0.0}, "learning_rate"),
         ({"refine": "yes"}, "refine"),
+        ({"alpha": 0.0}, "alpha"),
+        ({"cut_threshold": float("nan")}, "cut_threshold"),
         ({"device": 3}, "device"),
         ({"device": "nonsense"}, "device"),
         ({"random_state": "seed"}, "random_state"),

@@ -274,6 +274,8 @@ class DeepSegmenter(BaseSegmenter):
         learning_rate: float = 3e-3,
         max_train_windows: int = 2048,
         min_duration: int | None = None,
+        alpha: float = 0.01,
+        cut_threshold: float = 3.0,
         refine: bool = True,
         device: str = "cpu",
         verbose: bool = True,
@@ -291,6 +293,8 @@ class DeepSegmenter(BaseSegmenter):
         self.learning_rate = learning_rate
         self.max_train_windows = max_train_windows
         self.min_duration = min_duration
+        self.alpha = alpha
+        self.cut_threshold = cut_threshold
         self.refine = refine
         self.device = device
         self.verbose = verbose
@@ -313,6 +317,8 @@ class DeepSegmenter(BaseSegmenter):
         p["learning_rate"] = check_real(self.learning_rate, "learning_rate", minimum=0.0, strict=True)
         p["max_train_windows"] = check_int(self.max_train_windows, "max_train_windows", minimum=2)
         p["min_duration"] = None if self.min_duration is None else check_int(self.min_duration, "min_duration", minimum=1)
+        p["alpha"] = check_real(self.alpha, "alpha", minimum=0.0, maximum=1.0, strict=True)
+        p["cut_threshold"] = check_real(self.cut_threshold, "cut_threshold")
         if not isinstance(self.refine, (bool, np.bool_)):
             raise ValidationError(f"refine must be True or False, got {self.refine!r}")
         if not isinstance(self.verbose, (bool, np.bool_)):
@@ -374,7 +380,7 @@ class DeepSegmenter(BaseSegmenter):
         history["rnn"] = rnn_history
         self.loss_history_ = history
 
-        labels = self._cluster(scaled, hidden, horizon, window, stride, p, rng)
+        labels = self._cluster(scaled, embeddings, hidden, horizon, window, stride, p, rng)
         single = len(recordings) == 1
         self.embedding_ = embeddings[0] if single else embeddings
         self.hidden_states_ = hidden[0] if single else hidden
@@ -510,6 +516,7 @@ class DeepSegmenter(BaseSegmenter):
     def _cluster(
         self,
         scaled: list[np.ndarray],
+        embeddings: list[np.ndarray],
         hidden: list[np.ndarray],
         horizon: int,
         window: int,
@@ -519,7 +526,8 @@ class DeepSegmenter(BaseSegmenter):
     ) -> list[np.ndarray]:
         from scipy.ndimage import uniform_filter1d
 
-        from .spectral import refine_boundaries, spectral_state_labels
+        from .cuts import graph_cut_change_points
+        from .spectral import prune_boundaries, refine_boundaries, spectral_state_labels
 
         # average the states over one window: removes the within-period oscillation
         features = [uniform_filter1d(h, size=horizon, axis=0, mode="nearest") for h in hidden]
@@ -539,17 +547,29 @@ class DeepSegmenter(BaseSegmenter):
             min_duration = p["min_duration"]
         else:  # a phase lasts at least one window and 5 % of the shortest recording
             min_duration = max(window, min(h.shape[0] * stride for h in hidden) // 20)
+        cut_features = np.split(
+            np.concatenate([_standardised_block(np.concatenate(embeddings)), raw], axis=1),
+            np.cumsum([e.shape[0] for e in embeddings])[:-1],
+        )
+        exclusion = max(1, int(round(window / stride)))  # windows overlapping a window's span
         labels = []
-        for rec, lab in zip(scaled, window_labels):
+        next_label = int(max(lab.max() for lab in window_labels)) + 1
+        for rec, lab, feats in zip(scaled, window_labels, cut_features):
             n = rec.shape[0]
             # each step takes the label of its nearest window centre
-            step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
-            step_labels = merge_short_segments(step_labels, min_duration)
-            if self.refine:
-                cps = labels_to_change_points(step_labels)
-                if cps.size:
-                    refined = refine_boundaries(rec, cps, radius=max(1, window // 2))
-                    step_labels = merge_short_segments(_relabel_at(step_labels, cps, refined), min_duration)
+            step_labels = merge_short_segments(lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)], min_duration)
+            state_cps = labels_to_change_points(step_labels)
+            if state_cps.size:  # state switches that the raw signal confirms (F-test)
+                state_cps = prune_boundaries(rec, state_cps, radius=window, alpha=p["alpha"])
+            cut_cps, _ = graph_cut_change_points(  # regime changes in the embedding graph
+                feats, min_size=max(exclusion, math.ceil(min_duration / stride)), exclusion=exclusion,
+                threshold=p["cut_threshold"], inflation=window / stride,
+            )
+            cps = _union_change_points(state_cps, cut_cps * stride, tolerance=window)
+            step_labels, next_label = _label_segments(step_labels, cps, next_label)
+            if self.refine and cps.size:
+                refined = refine_boundaries(rec, cps, radius=max(1, window // 2))
+                step_labels = merge_short_segments(_relabel_at(step_labels, cps, refined), min_duration)
             labels.append(step_labels)
         return labels
 
@@ -593,6 +613,33 @@ def _relative_eigengap(eigenvalues: np.ndarray) -> int:
         return 1
     ratios = lam[2:] / np.maximum(lam[1:-1], 1e-3)
     return int(np.argmax(ratios)) + 2
+
+
+def _union_change_points(preferred: np.ndarray, others: np.ndarray, tolerance: int) -> np.ndarray:
+    """Sorted union of two change-point sets; one of ``others`` within ``tolerance`` of a ``preferred`` one is dropped."""
+    extra = [c for c in others if preferred.size == 0 or np.min(np.abs(preferred - c)) >= tolerance]
+    return np.unique(np.concatenate([preferred, np.asarray(extra, dtype=np.intp)])).astype(np.intp)
+
+
+def _label_segments(labels: np.ndarray, change_points: np.ndarray, next_label: int) -> tuple[np.ndarray, int]:
+    """One state per segment between ``change_points``: its most frequent state in ``labels``
+    that differs from the previous segment's; a new state (``next_label``) when there is none.
+
+    Returns the new labels and the next unused state.
+    """
+    bounds = np.concatenate([[0], change_points, [labels.size]]).astype(np.intp)
+    out = np.empty_like(labels)
+    previous = None
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        states, counts = np.unique(labels[lo:hi], return_counts=True)
+        ranked = [int(st) for st in states[np.argsort(-counts, kind="stable")] if st != previous]
+        if ranked:
+            state = ranked[0]
+        else:
+            state = previous
+        out[lo:hi] = state
+        previous = state
+    return out, next_label
 
 
 def _relabel_at(labels: np.ndarray, old_cps: np.ndarray, new_cps: np.ndarray) -> np.ndarray:

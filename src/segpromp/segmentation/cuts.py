@@ -1,0 +1,163 @@
+"""Change points from a nearest-neighbour graph: significant cuts in time, found top-down.
+
+This is the graph-based scan statistic of Chen & Zhang (2015, "Graph-based change-point
+detection", Ann. Statist. 43(1)) on a k-nearest-neighbour graph, with the binary
+segmentation scheme of ClaSP (Ermshaus et al. 2023): the rows of a feature matrix are
+time steps in order; each row is linked to its ``k`` nearest rows in feature space,
+skipping rows closer than ``exclusion`` steps in time (rows of overlapping windows are
+trivially similar). If a stretch is one stationary regime, its rows are exchangeable and
+the number of edges crossing a split at ``s`` has the permutation mean ``E(s)`` and
+variance ``V(s)`` of :func:`cut_profile`. Across a change of regime neighbours stay on
+their own side, so the observed count ``C(s)`` falls short:
+``z(s) = (E(s) - C(s)) / sqrt(ρ V(s))``, with ``ρ`` the variance inflation of rows that
+are not independent (the number of rows one window spans). The best split of a stretch is the ``s`` with the
+largest ``z`` that leaves both parts at least ``min_size`` rows; it is kept when ``z``
+exceeds ``threshold``, and both parts are searched again on graphs of their own rows.
+
+Memory is ``O(m k)`` for ``m`` rows, never ``m x m``; more than ``max_nodes`` rows are thinned to evenly spaced ones first.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from sklearn.neighbors import NearestNeighbors
+
+from .._validation import check_finite_array, check_int, check_real
+from ..exceptions import ValidationError
+
+__all__ = ["cut_profile", "graph_cut_change_points"]
+
+def _neighbour_edges(h: np.ndarray, k: int, exclusion: int) -> tuple[np.ndarray, np.ndarray]:
+    """Directed edges ``(rows, cols)``: each row to its ``k`` nearest rows farther than ``exclusion`` in time."""
+    m = h.shape[0]
+    n_query = min(m, k + 2 * exclusion + 1)
+    index = NearestNeighbors(n_neighbors=n_query).fit(h).kneighbors(h, return_distance=False)
+    eligible = np.abs(index - np.arange(m)[:, None]) > exclusion
+    order = np.argsort(~eligible, axis=1, kind="stable")[:, :k]  # nearest eligible first
+    index = np.take_along_axis(index, order, 1)
+    eligible = np.take_along_axis(eligible, order, 1)
+    rows = np.repeat(np.arange(m), index.shape[1]).reshape(index.shape)
+    return rows[eligible], index[eligible]
+
+
+def cut_profile(features: Any, n_neighbors: int = 10, exclusion: int = 0) -> dict[str, np.ndarray]:
+    """Edge crossings of every split of a feature sequence, with their permutation mean and variance.
+
+    The graph is the undirected union of every row's ``k`` nearest eligible rows. The
+    moments are Chen & Zhang's (2015, Lemma 3.1) for ``|G|`` edges and degrees ``|G_i|``
+    under random permutation of the rows: with ``p1 = 2s(m-s) / (m(m-1))`` and
+    ``p2 = 4s(s-1)(m-s)(m-s-1) / (m(m-1)(m-2)(m-3))``::
+
+        E = p1 |G|,    V = p2 |G| + (p1 / 2 - p2) Σ_i |G_i|² + (p2 - p1²) |G|²
+
+    The rows excluded from linking make ``E`` a slight overestimate for a stationary
+    stretch (pairs close in time are never linked, so fewer edges cross), i.e. the test is
+    conservative by about ``exclusion / m``.
+
+    Parameters
+    ----------
+    features : array-like of shape (m, F)
+        One feature vector per time step, in time order.
+    n_neighbors : int
+        ``k``: the nearest eligible rows each row is linked to.
+    exclusion : int
+        Rows at most this many steps apart in time are never linked.
+
+    Returns
+    -------
+    dict
+        ``"crossings"``, ``"expected"`` and ``"variance"``, each ``(m,)``: entry ``s``
+        concerns the split into rows ``[0, s)`` and ``[s, m)`` (entry 0 is the empty split).
+    """
+    h = check_finite_array(features, "features", ndim=2)
+    m = h.shape[0]
+    k = check_int(n_neighbors, "n_neighbors", minimum=1)
+    e = check_int(exclusion, "exclusion", minimum=0)
+    if m < 2 * e + 4:
+        raise ValidationError(f"features needs at least 2 * exclusion + 4 = {2 * e + 4} rows, got {m}")
+    rows, cols = _neighbour_edges(h, min(k, m - 1), e)
+    pairs = np.unique(np.minimum(rows, cols) * m + np.maximum(rows, cols))  # undirected, each edge once
+    lo, hi = pairs // m, pairs % m
+    change = np.bincount(lo + 1, minlength=m + 1) - np.bincount(hi + 1, minlength=m + 1)
+    crossings = np.cumsum(change)[:m].astype(np.float64)  # edges with lo < s <= hi
+    n_edges = float(pairs.size)
+    degree_squares = float(np.sum((np.bincount(lo, minlength=m) + np.bincount(hi, minlength=m)) ** 2.0))
+    s, n = np.arange(m, dtype=np.float64), float(m)
+    p1 = 2.0 * s * (n - s) / (n * (n - 1.0))
+    p2 = 4.0 * s * (s - 1.0) * (n - s) * (n - s - 1.0) / (n * (n - 1.0) * (n - 2.0) * (n - 3.0))
+    expected = p1 * n_edges
+    variance = p2 * n_edges + (0.5 * p1 - p2) * degree_squares + (p2 - p1**2) * n_edges**2
+    return {"crossings": crossings, "expected": expected, "variance": np.maximum(variance, 0.0)}
+
+
+def graph_cut_change_points(
+    features: Any,
+    min_size: int,
+    exclusion: int = 0,
+    n_neighbors: int = 10,
+    threshold: float = 3.0,
+    inflation: float = 1.0,
+    max_nodes: int = 2000,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Top-down change points where the nearest-neighbour graph is cut significantly (see the module).
+
+    Parameters
+    ----------
+    features : array-like of shape (m, F)
+        One feature vector per time step, in time order.
+    min_size : int
+        Fewest rows either side of a split may keep.
+    exclusion : int
+        Rows at most this many steps apart are never linked (overlapping windows).
+    n_neighbors : int
+        Edges per row.
+    threshold : float
+        Smallest ``z`` of a kept split.
+    inflation : float
+        ``ρ``, the variance inflation of dependent rows (>= 1).
+    max_nodes : int
+        Most rows a graph is built on: longer sequences are thinned to evenly spaced rows
+        (``exclusion``, ``min_size`` and ``inflation`` shrink with them).
+
+    Returns
+    -------
+    change_points : ndarray of int
+        Sorted row indices, strictly inside ``(0, m)``.
+    statistics : ndarray of float
+        ``z`` of each change point.
+    """
+    h = check_finite_array(features, "features", ndim=2)
+    min_size = check_int(min_size, "min_size", minimum=1)
+    exclusion = check_int(exclusion, "exclusion", minimum=0)
+    k = check_int(n_neighbors, "n_neighbors", minimum=1)
+    threshold = check_real(threshold, "threshold")
+    inflation = check_real(inflation, "inflation", minimum=1.0)
+    max_nodes = check_int(max_nodes, "max_nodes", minimum=2)
+    step = max(1, math.ceil(h.shape[0] / max_nodes))
+    nodes = h[::step]
+    e = math.ceil(exclusion / step)
+    size = max(1, math.ceil(min_size / step))
+    rho = max(1.0, inflation / step)
+
+    found: list[tuple[int, float]] = []
+    stack = [(0, nodes.shape[0])]
+    while stack:
+        lo, hi = stack.pop()
+        m = hi - lo
+        if m < 2 * size or m < 2 * e + k + 4:
+            continue
+        profile = cut_profile(nodes[lo:hi], n_neighbors=k, exclusion=e)
+        s = np.arange(m)
+        allowed = (s >= size) & (s <= m - size)
+        sd = np.sqrt(np.maximum(rho * profile["variance"], 1e-12))
+        z = np.where(allowed, (profile["expected"] - profile["crossings"]) / sd, -np.inf)
+        best = int(np.argmax(z))
+        if z[best] > threshold:
+            found.append((lo + best, float(z[best])))
+            stack += [(lo, lo + best), (lo + best, hi)]
+    found.sort()
+    cps = np.array([c * step for c, _ in found], dtype=np.intp)
+    return cps, np.array([z for _, z in found], dtype=np.float64)
