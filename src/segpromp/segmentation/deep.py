@@ -43,10 +43,28 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    drifting phase into several states (it never chooses a single state: a recording
    with one phase relies on the minimum duration below). All recordings are clustered
    together, so labels agree across recordings.
-5. Runs shorter than ``min_duration`` (default: ``w`` or 5 % of ``T_min``, whichever is
-   larger) are merged into a neighbour, the change points are refined within ``w / 2``
-   steps (a window-centred descriptor changes over the ``w`` steps around a change, so
-   the change lies within half a window of where the labels switch) on the scaled signal
+5. **Change points** come from two complementary tests, per recording:
+
+   * *state switches*: runs shorter than ``min_duration`` (default: ``w`` or 5 % of
+     ``T_min``, whichever is larger) are merged into a neighbour, and a remaining switch
+     is kept when the raw signal confirms it: the F-test of
+     :func:`~segpromp.segmentation.spectral.prune_boundaries` (one line per channel
+     against two, over ``2 w`` steps either side) at family-wise level ``alpha``;
+   * *regime changes*: the graph-based scan statistic of Chen & Zhang (2015) on the
+     k-nearest-neighbour graph of the windows' embeddings joined with the raw
+     descriptors (:func:`~segpromp.segmentation.cuts.graph_cut_change_points`): windows
+     whose centres are at most ``w`` steps apart (they overlap) are never linked, the variance is inflated by the
+     ``w / s`` windows one window spans, and a split is kept when its ``z`` exceeds
+     ``cut_threshold``, searched top-down (binary segmentation). It finds changes of
+     shape that the state clustering merges.
+
+   The union (a regime change within ``w`` steps of a state switch is the same change)
+   is labelled segment by segment: each takes its most frequent state that differs from
+   the previous segment's, and a regime change inside one state is dropped (a change
+   point is a change of state, so labels stay consistent across recordings). The change
+   points are then refined within ``w / 2`` steps (a window-centred descriptor changes
+   over the ``w`` steps around a change, so the change lies within half a window of where
+   the labels switch) on the scaled signal
    (:func:`~segpromp.segmentation.spectral.refine_boundaries`), and runs the refinement
    made too short are merged again.
 
@@ -234,6 +252,11 @@ class DeepSegmenter(BaseSegmenter):
         Shortest segment in steps; when None, the larger of the window and 5 % of the
         shortest recording (a prior: a phase is not shorter than a twentieth of the
         recording; set it for recordings with many short phases).
+    alpha : float
+        Family-wise level of the F-test that confirms a state switch on the raw signal.
+    cut_threshold : float
+        Smallest ``z`` of a regime change in the embedding graph (the scan statistic's
+        permutation z-score after variance inflation).
     refine : bool
         Refine the change points on the raw signal.
     device : str
@@ -551,13 +574,13 @@ class DeepSegmenter(BaseSegmenter):
             np.concatenate([_standardised_block(np.concatenate(embeddings)), raw], axis=1),
             np.cumsum([e.shape[0] for e in embeddings])[:-1],
         )
-        exclusion = max(1, int(round(window / stride)))  # windows overlapping a window's span
+        exclusion = max(1, int(round(window / stride)))  # rows of windows that overlap
         labels = []
-        next_label = int(max(lab.max() for lab in window_labels)) + 1
         for rec, lab, feats in zip(scaled, window_labels, cut_features):
             n = rec.shape[0]
             # each step takes the label of its nearest window centre
-            step_labels = merge_short_segments(lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)], min_duration)
+            step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
+            step_labels = merge_short_segments(step_labels, min_duration)
             state_cps = labels_to_change_points(step_labels)
             if state_cps.size:  # state switches that the raw signal confirms (F-test)
                 state_cps = prune_boundaries(rec, state_cps, radius=window, alpha=p["alpha"])
@@ -566,7 +589,8 @@ class DeepSegmenter(BaseSegmenter):
                 threshold=p["cut_threshold"], inflation=window / stride,
             )
             cps = _union_change_points(state_cps, cut_cps * stride, tolerance=window)
-            step_labels, next_label = _label_segments(step_labels, cps, next_label)
+            step_labels = _label_segments(step_labels, cps)
+            cps = labels_to_change_points(step_labels)
             if self.refine and cps.size:
                 refined = refine_boundaries(rec, cps, radius=max(1, window // 2))
                 step_labels = merge_short_segments(_relabel_at(step_labels, cps, refined), min_duration)
@@ -621,25 +645,19 @@ def _union_change_points(preferred: np.ndarray, others: np.ndarray, tolerance: i
     return np.unique(np.concatenate([preferred, np.asarray(extra, dtype=np.intp)])).astype(np.intp)
 
 
-def _label_segments(labels: np.ndarray, change_points: np.ndarray, next_label: int) -> tuple[np.ndarray, int]:
+def _label_segments(labels: np.ndarray, change_points: np.ndarray) -> np.ndarray:
     """One state per segment between ``change_points``: its most frequent state in ``labels``
-    that differs from the previous segment's; a new state (``next_label``) when there is none.
-
-    Returns the new labels and the next unused state.
-    """
+    that differs from the previous segment's; a segment with no other state joins the previous one."""
     bounds = np.concatenate([[0], change_points, [labels.size]]).astype(np.intp)
     out = np.empty_like(labels)
     previous = None
     for lo, hi in zip(bounds[:-1], bounds[1:]):
         states, counts = np.unique(labels[lo:hi], return_counts=True)
-        ranked = [int(st) for st in states[np.argsort(-counts, kind="stable")] if st != previous]
-        if ranked:
-            state = ranked[0]
-        else:
-            state = previous
+        others = [int(st) for st in states[np.argsort(-counts, kind="stable")] if st != previous]
+        state = others[0] if others else previous
         out[lo:hi] = state
         previous = state
-    return out, next_label
+    return out
 
 
 def _relabel_at(labels: np.ndarray, old_cps: np.ndarray, new_cps: np.ndarray) -> np.ndarray:
