@@ -3,6 +3,8 @@
 * :class:`PeakKMeansSegmenter` — the paper's Algorithm 3 (peaks + k-means);
 * :class:`SpectralSegmenter` — the paper's eq. (2) on sliding-window features;
 * :class:`DeepSegmenter` — autoencoder + RNN + spectral clustering (needs ``segpromp[deep]``);
+* :mod:`~segpromp.segmentation.cuts` — change points where a nearest-neighbour graph of
+  per-step features is cut significantly (Chen & Zhang's scan statistic, top-down);
 * :mod:`~segpromp.segmentation.metrics` — covering, F1 and adjusted Rand scores.
 
 ``DeepSegmenter`` is loaded on first use, so ``import segpromp.segmentation`` works
@@ -14,12 +16,12 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from . import metrics
+from . import cuts, metrics
 from .base import BaseSegmenter
 from .peaks import PeakKMeansSegmenter
 from .spectral import SpectralSegmenter
 
-__all__ = ["BaseSegmenter", "PeakKMeansSegmenter", "SpectralSegmenter", "DeepSegmenter", "metrics"]
+__all__ = ["BaseSegmenter", "PeakKMeansSegmenter", "SpectralSegmenter", "DeepSegmenter", "cuts", "metrics"]
 
 
 def __getattr__(name: str) -> Any:
