@@ -25,9 +25,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import resource
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, Callable
 
@@ -217,8 +219,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         progress("grating: DeepSegmenter on all demonstrations at once")
         results["grating_joint"] = grating_joint(args.quick)
     if args.scale:
-        progress("scale: 100 000 x 7 recording")
-        results["scale"] = scale_check()
+        progress("scale: 100 000 x 7 recording (in a fresh process, so that its peak memory is its own)")
+        with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn")) as pool:
+            results["scale"] = pool.submit(scale_check).result()
     table = markdown(results)
     print(json.dumps(results, indent=2))
     print(table)
