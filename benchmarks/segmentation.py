@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
-import resource
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -140,8 +139,14 @@ def grating_joint(quick: bool) -> dict[str, Any]:
     }
 
 
-def _peak_rss_bytes() -> int:
-    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024  # Linux reports KiB
+def _memory_bytes(field: str) -> int:
+    """``VmRSS`` (resident now) or ``VmHWM`` (its peak) of this process, from /proc: unlike
+    ``getrusage``'s maximum, the peak belongs to this process image alone (a spawned
+    process does not inherit its parent's)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1]) * 1024  # reported in kB
+    raise RuntimeError(f"/proc/self/status has no {field}")
 
 
 def scale_check(n_steps: int = 100_000) -> dict[str, Any]:
@@ -154,7 +159,7 @@ def scale_check(n_steps: int = 100_000) -> dict[str, Any]:
     base = amp * np.sin(2 * np.pi * np.cumsum(freq))
     x = base[:, None] * rng.uniform(0.5, 1.5, 7)[None, :] + 0.1 * rng.standard_normal((n_steps, 7))
     true_cps = np.flatnonzero(np.diff(phase)) + 1
-    rss_before = _peak_rss_bytes()
+    rss_before = _memory_bytes("VmRSS")
     start = time.perf_counter()
     seg = sp.DeepSegmenter(random_state=0, verbose=False).fit(x)
     seconds = time.perf_counter() - start
@@ -162,8 +167,8 @@ def scale_check(n_steps: int = 100_000) -> dict[str, Any]:
         "n_steps": n_steps,
         "n_dims": 7,
         "seconds": seconds,
-        "peak_rss_growth_mb": (_peak_rss_bytes() - rss_before) / 2**20,
-        "peak_rss_mb": _peak_rss_bytes() / 2**20,
+        "peak_rss_growth_mb": (_memory_bytes("VmHWM") - rss_before) / 2**20,
+        "peak_rss_mb": _memory_bytes("VmHWM") / 2**20,
         "covering": covering(true_cps, seg.change_points_, n_steps),
         "targets": {"seconds": 120, "peak_mb": 2048},
     }

@@ -201,3 +201,17 @@ def test_segmentation_and_embedding_plots(tmp_path) -> None:
     assert save_figure(fig, tmp_path / "emb.png").stat().st_size > 0
     with pytest.raises(ValidationError, match="labels"):
         plot_embedding(seg.hidden_states_, window_labels[:-1])
+
+
+def test_segments_cut_inside_one_state_become_a_new_state_unless_states_are_fixed() -> None:
+    from segpromp.segmentation.deep import _label_segments
+
+    labels = np.array([0, 0, 0, 0, 0, 0, 1, 1, 1])
+    cps = np.array([3, 6])
+    new, next_state = _label_segments(labels, cps, next_state=2)
+    assert new.tolist() == [0, 0, 0, 2, 2, 2, 1, 1, 1] and next_state == 3
+    kept, _ = _label_segments(labels, cps, next_state=None)
+    assert kept.tolist() == labels.tolist()
+    # a segment takes its most frequent state that differs from the previous one
+    mixed, _ = _label_segments(np.array([0, 0, 0, 1, 0, 0, 2, 2]), np.array([3, 6]), next_state=3)
+    assert mixed.tolist() == [0, 0, 0, 1, 1, 1, 2, 2]

@@ -43,6 +43,21 @@ def _neighbour_edges(h: np.ndarray, k: int, exclusion: int) -> tuple[np.ndarray,
     return rows[eligible], index[eligible]
 
 
+def _undirected_edges(h: np.ndarray, k: int, exclusion: int) -> tuple[np.ndarray, np.ndarray]:
+    """The kNN graph's edges, each once, as ``(lo, hi)`` row pairs with ``lo < hi``."""
+    m = h.shape[0]
+    rows, cols = _neighbour_edges(h, k, exclusion)
+    pairs = np.unique(np.minimum(rows, cols) * m + np.maximum(rows, cols))
+    return pairs // m, pairs % m
+
+
+def _crossings(a: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
+    """For every split ``s``, the number of edges ``(a, b)`` with one end in ``[0, s)`` and one in ``[s, m)``."""
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    change = np.bincount(lo + 1, minlength=m + 1) - np.bincount(hi + 1, minlength=m + 1)
+    return np.cumsum(change)[:m].astype(np.float64)
+
+
 def cut_profile(features: Any, n_neighbors: int = 10, exclusion: int = 0) -> dict[str, np.ndarray]:
     """Edge crossings of every split of a feature sequence, with their permutation mean and variance.
 
@@ -78,12 +93,9 @@ def cut_profile(features: Any, n_neighbors: int = 10, exclusion: int = 0) -> dic
     e = check_int(exclusion, "exclusion", minimum=0)
     if m < 2 * e + 4:
         raise ValidationError(f"features needs at least 2 * exclusion + 4 = {2 * e + 4} rows, got {m}")
-    rows, cols = _neighbour_edges(h, min(k, m - 1), e)
-    pairs = np.unique(np.minimum(rows, cols) * m + np.maximum(rows, cols))  # undirected, each edge once
-    lo, hi = pairs // m, pairs % m
-    change = np.bincount(lo + 1, minlength=m + 1) - np.bincount(hi + 1, minlength=m + 1)
-    crossings = np.cumsum(change)[:m].astype(np.float64)  # edges with lo < s <= hi
-    n_edges = float(pairs.size)
+    lo, hi = _undirected_edges(h, min(k, m - 1), e)
+    crossings = _crossings(lo, hi, m)
+    n_edges = float(lo.size)
     degree_squares = float(np.sum((np.bincount(lo, minlength=m) + np.bincount(hi, minlength=m)) ** 2.0))
     s, n = np.arange(m, dtype=np.float64), float(m)
     p1 = 2.0 * s * (n - s) / (n * (n - 1.0))

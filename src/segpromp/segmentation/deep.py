@@ -60,8 +60,10 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
 
    The union (a regime change within ``w`` steps of a state switch is the same change)
    is labelled segment by segment: each takes its most frequent state that differs from
-   the previous segment's, and a regime change inside one state is dropped (a change
-   point is a change of state, so labels stay consistent across recordings). The change
+   the previous segment's; a segment the graph cut separates from a run of one state
+   becomes a state of its own, seen once (the clustering did not recognise it as
+   recurring; labels of recurring states still agree across recordings), unless
+   ``n_states`` is given, in which case that regime change is dropped. The change
    points are then refined within ``w / 2`` steps (a window-centred descriptor changes
    over the ``w`` steps around a change, so the change lies within half a window of where
    the labels switch) on the scaled signal
@@ -227,7 +229,8 @@ class DeepSegmenter(BaseSegmenter):
     Parameters
     ----------
     n_states : int, optional
-        Number of states; chosen by the eigengap when None.
+        Number of states; chosen by the eigengap when None. When given, no other state is
+        created: a regime change that the graph cut finds inside one state is dropped.
     window : int, optional
         Window length in steps; the dominant period (clipped to ``[8, T_min / 20]``) when None.
     latent_dim : int
@@ -576,6 +579,8 @@ class DeepSegmenter(BaseSegmenter):
         )
         exclusion = max(1, int(round(window / stride)))  # rows of windows that overlap
         labels = []
+        # a given number of states is kept; otherwise unrecognised regimes become new states
+        next_state = None if p["n_states"] is not None else int(max(lab.max() for lab in window_labels)) + 1
         for rec, lab, feats in zip(scaled, window_labels, cut_features):
             n = rec.shape[0]
             # each step takes the label of its nearest window centre
@@ -589,8 +594,7 @@ class DeepSegmenter(BaseSegmenter):
                 threshold=p["cut_threshold"], inflation=window / stride,
             )
             cps = _union_change_points(state_cps, cut_cps * stride, tolerance=window)
-            step_labels = _label_segments(step_labels, cps)
-            cps = labels_to_change_points(step_labels)
+            step_labels, next_state = _label_segments(step_labels, cps, next_state)
             if self.refine and cps.size:
                 refined = refine_boundaries(rec, cps, radius=max(1, window // 2))
                 step_labels = merge_short_segments(_relabel_at(step_labels, cps, refined), min_duration)
@@ -645,19 +649,28 @@ def _union_change_points(preferred: np.ndarray, others: np.ndarray, tolerance: i
     return np.unique(np.concatenate([preferred, np.asarray(extra, dtype=np.intp)])).astype(np.intp)
 
 
-def _label_segments(labels: np.ndarray, change_points: np.ndarray) -> np.ndarray:
+def _label_segments(
+    labels: np.ndarray, change_points: np.ndarray, next_state: int | None
+) -> tuple[np.ndarray, int | None]:
     """One state per segment between ``change_points``: its most frequent state in ``labels``
-    that differs from the previous segment's; a segment with no other state joins the previous one."""
+    that differs from the previous segment's. A segment with no such state becomes a new
+    state (``next_state``, counting up), or joins the previous segment when ``next_state``
+    is None. Returns the labels and the next unused state."""
     bounds = np.concatenate([[0], change_points, [labels.size]]).astype(np.intp)
     out = np.empty_like(labels)
     previous = None
     for lo, hi in zip(bounds[:-1], bounds[1:]):
         states, counts = np.unique(labels[lo:hi], return_counts=True)
         others = [int(st) for st in states[np.argsort(-counts, kind="stable")] if st != previous]
-        state = others[0] if others else previous
+        if others:
+            state = others[0]
+        elif next_state is None:
+            state = previous
+        else:
+            state, next_state = next_state, next_state + 1
         out[lo:hi] = state
         previous = state
-    return out
+    return out, next_state
 
 
 def _relabel_at(labels: np.ndarray, old_cps: np.ndarray, new_cps: np.ndarray) -> np.ndarray:
