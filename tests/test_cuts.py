@@ -11,7 +11,12 @@ from hypothesis import strategies as st
 from sklearn.neighbors import NearestNeighbors
 
 from segpromp.exceptions import ValidationError
-from segpromp.segmentation.cuts import cut_profile, graph_cut_change_points
+from segpromp.segmentation.cuts import (
+    cut_profile,
+    graph_cut_change_points,
+    integrated_autocorrelation_time,
+    split_statistic,
+)
 
 
 def exact_profile(h: np.ndarray, k: int, e: int) -> dict[str, np.ndarray]:
@@ -75,10 +80,11 @@ def test_stationary_rows_rarely_give_a_change_point() -> None:
 
 
 def test_three_regimes_and_recurrence() -> None:
-    """A, B, A: both changes, although the first and last regimes are alike."""
+    """A, B, A: both changes, although the first and last regimes are alike (with a fixed
+    inflation: the estimated one counts the B-to-A change inside a part as dependence)."""
     rng = np.random.default_rng(2)
     a1, b, a2 = rng.normal(0, 1, (200, 2)), rng.normal(4, 1, (200, 2)), rng.normal(0, 1, (200, 2))
-    cps, _ = graph_cut_change_points(np.concatenate([a1, b, a2]), min_size=20, exclusion=3)
+    cps, _ = graph_cut_change_points(np.concatenate([a1, b, a2]), min_size=20, exclusion=3, inflation=1.0)
     assert cps.tolist() == [200, 400]
 
 
@@ -92,11 +98,11 @@ def test_thinning_keeps_the_change_within_one_step() -> None:
 def test_inflation_and_threshold_make_it_more_conservative() -> None:
     rng = np.random.default_rng(4)
     h = np.concatenate([rng.normal(0, 1, (100, 2)), rng.normal(0.8, 1, (100, 2))])
-    cps, z = graph_cut_change_points(h, min_size=10, threshold=-1e9)
+    cps, z = graph_cut_change_points(h, min_size=10, threshold=-1e9, inflation=1.0)
     cps_inflated, z_inflated = graph_cut_change_points(h, min_size=10, threshold=-1e9, inflation=4.0)
     assert cps.tolist() == cps_inflated.tolist()
     np.testing.assert_allclose(z_inflated, z / 2.0)
-    assert graph_cut_change_points(h, min_size=10, threshold=float(z.max()) + 1e-9)[0].size == 0
+    assert graph_cut_change_points(h, min_size=10, threshold=float(z.max()) + 1e-9, inflation=1.0)[0].size == 0
 
 
 @pytest.mark.parametrize(
@@ -119,3 +125,40 @@ def test_bad_features() -> None:
         cut_profile(np.array([[0.0], [np.inf], [1.0]]))
     with pytest.raises(ValidationError, match="exclusion"):
         cut_profile(np.zeros((5, 1)), exclusion=2)
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.5, 0.8])
+def test_integrated_autocorrelation_time_of_ar1(phi: float) -> None:
+    """AR(1) with coefficient φ: τ = (1 + φ) / (1 - φ)."""
+    rng = np.random.default_rng(5)
+    x = np.zeros((20_000, 2))
+    noise = rng.standard_normal(x.shape)
+    for t in range(1, x.shape[0]):
+        x[t] = phi * x[t - 1] + noise[t]
+    assert integrated_autocorrelation_time(x) == pytest.approx((1 + phi) / (1 - phi), rel=0.15)
+
+
+def test_estimated_inflation_is_the_autocorrelation_time_within_the_regimes() -> None:
+    """Rows repeated 4 times (like overlapping windows): τ ≈ 4, and z shrinks by about 2."""
+    rng = np.random.default_rng(6)
+    base = np.concatenate([rng.normal(0, 1, (60, 2)), rng.normal(1.5, 1, (60, 2))])
+    h = np.repeat(base, 4, axis=0)
+    _, z_fixed = graph_cut_change_points(h, min_size=20, exclusion=3, threshold=-1e9, inflation=1.0)
+    cps, z_auto = graph_cut_change_points(h, min_size=20, exclusion=3, threshold=-1e9)
+    within = np.concatenate([h[:240] - h[:240].mean(0), h[240:] - h[240:].mean(0)])
+    assert 3.0 < integrated_autocorrelation_time(within) < 5.0
+    assert cps[np.argmax(z_auto)] == 240
+    assert z_auto.max() == pytest.approx(z_fixed.max() / np.sqrt(integrated_autocorrelation_time(within)))
+
+
+
+def test_split_statistic_is_the_scan_statistic_at_that_split() -> None:
+    rng = np.random.default_rng(8)
+    h = np.concatenate([rng.normal(0, 1, (120, 2)), rng.normal(2, 1, (80, 2))])
+    cps, z = graph_cut_change_points(h, min_size=10, exclusion=2)
+    assert cps.tolist() == [120]
+    assert split_statistic(h, 120, exclusion=2) == pytest.approx(z[0])
+    assert split_statistic(h, 60, exclusion=2) < z[0]  # a split inside one regime is weaker
+    assert split_statistic(h[:8], 4, exclusion=2) == -np.inf  # too short for a graph
+    with pytest.raises(ValidationError, match="split"):
+        split_statistic(h, 0)

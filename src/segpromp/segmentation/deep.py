@@ -47,23 +47,27 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
 
    * *state switches*: runs shorter than ``min_duration`` (default: ``w`` or 5 % of
      ``T_min``, whichever is larger) are merged into a neighbour, and a remaining switch
-     is kept when the raw signal confirms it: the F-test of
+     is kept when the data confirm it: the raw signal's F-test of
      :func:`~segpromp.segmentation.spectral.prune_boundaries` (one line per channel
-     against two, over ``2 w`` steps either side) at family-wise level ``alpha``;
+     against two, over ``2 w`` steps either side; a change of level or slope) at
+     family-wise level ``alpha``, or the graph statistic below at that very split of the
+     windows between the neighbouring switches, above ``cut_threshold`` (a change of
+     shape, frequency or amplitude);
    * *regime changes*: the graph-based scan statistic of Chen & Zhang (2015) on the
      k-nearest-neighbour graph of the windows' embeddings joined with the raw
      descriptors (:func:`~segpromp.segmentation.cuts.graph_cut_change_points`): windows
-     whose centres are at most ``w`` steps apart (they overlap) are never linked, the variance is inflated by the
-     ``w / s`` windows one window spans, and a split is kept when its ``z`` exceeds
-     ``cut_threshold``, searched top-down (binary segmentation). It finds changes of
-     shape that the state clustering merges.
+     whose centres are at most ``w`` steps apart (they overlap) are never linked, the
+     variance is inflated by the windows' integrated autocorrelation time within the two
+     regimes, and a split is kept when its ``z`` exceeds ``cut_threshold``, searched
+     top-down (binary segmentation). It finds changes of shape that the state
+     clustering merges.
 
    The union (a regime change within ``w`` steps of a state switch is the same change)
    is labelled segment by segment: each takes its most frequent state that differs from
    the previous segment's; a segment the graph cut separates from a run of one state
-   becomes a state of its own, seen once (the clustering did not recognise it as
-   recurring; labels of recurring states still agree across recordings), unless
-   ``n_states`` is given, in which case that regime change is dropped. The change
+   becomes a state of its own when one recording is segmented and ``n_states`` is not
+   given. With several recordings a state is what the joint clustering finds recurring,
+   so such a regime change is dropped and labels agree across recordings. The change
    points are then refined within ``w / 2`` steps (a window-centred descriptor changes
    over the ``w`` steps around a change, so the change lies within half a window of where
    the labels switch) on the scaled signal
@@ -230,7 +234,8 @@ class DeepSegmenter(BaseSegmenter):
     ----------
     n_states : int, optional
         Number of states; chosen by the eigengap when None. When given, no other state is
-        created: a regime change that the graph cut finds inside one state is dropped.
+        created: a regime change that the graph cut finds inside one state is dropped (as
+        it is whenever several recordings are segmented together).
     window : int, optional
         Window length in steps; the dominant period (clipped to ``[8, T_min / 20]``) when None.
     latent_dim : int
@@ -553,7 +558,7 @@ class DeepSegmenter(BaseSegmenter):
         from scipy.ndimage import uniform_filter1d
 
         from .cuts import graph_cut_change_points
-        from .spectral import prune_boundaries, refine_boundaries, spectral_state_labels
+        from .spectral import refine_boundaries, spectral_state_labels
 
         # average the states over one window: removes the within-period oscillation
         features = [uniform_filter1d(h, size=horizon, axis=0, mode="nearest") for h in hidden]
@@ -579,19 +584,19 @@ class DeepSegmenter(BaseSegmenter):
         )
         exclusion = max(1, int(round(window / stride)))  # rows of windows that overlap
         labels = []
-        # a given number of states is kept; otherwise unrecognised regimes become new states
-        next_state = None if p["n_states"] is not None else int(max(lab.max() for lab in window_labels)) + 1
+        # a regime the clustering merged becomes a new state only in a single recording: with
+        # several, a state is what the joint clustering finds recurring (and n_states is kept)
+        single = len(scaled) == 1 and p["n_states"] is None
+        next_state = int(max(lab.max() for lab in window_labels)) + 1 if single else None
         for rec, lab, feats in zip(scaled, window_labels, cut_features):
             n = rec.shape[0]
             # each step takes the label of its nearest window centre
             step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
             step_labels = merge_short_segments(step_labels, min_duration)
-            state_cps = labels_to_change_points(step_labels)
-            if state_cps.size:  # state switches that the raw signal confirms (F-test)
-                state_cps = prune_boundaries(rec, state_cps, radius=window, alpha=p["alpha"])
+            state_cps = _confirmed_switches(rec, feats, labels_to_change_points(step_labels), window, stride, p)
             cut_cps, _ = graph_cut_change_points(  # regime changes in the embedding graph
                 feats, min_size=max(exclusion, math.ceil(min_duration / stride)), exclusion=exclusion,
-                threshold=p["cut_threshold"], inflation=window / stride,
+                threshold=p["cut_threshold"],
             )
             cps = _union_change_points(state_cps, cut_cps * stride, tolerance=window)
             step_labels, next_state = _label_segments(step_labels, cps, next_state)
@@ -641,6 +646,29 @@ def _relative_eigengap(eigenvalues: np.ndarray) -> int:
         return 1
     ratios = lam[2:] / np.maximum(lam[1:-1], 1e-3)
     return int(np.argmax(ratios)) + 2
+
+
+def _confirmed_switches(
+    rec: np.ndarray, feats: np.ndarray, cps: np.ndarray, window: int, stride: int, p: dict[str, Any]
+) -> np.ndarray:
+    """The state switches ``cps`` that the data confirm: by the raw signal's F-test (a change of
+    level or slope) or by the graph statistic of the windows between the neighbouring switches
+    (a change of shape, frequency or amplitude)."""
+    from .cuts import split_statistic
+    from .spectral import prune_boundaries
+
+    if cps.size == 0:
+        return cps
+    by_level = set(prune_boundaries(rec, cps, radius=window, alpha=p["alpha"]).tolist())
+    rows = np.concatenate([[0], np.round(cps / stride).astype(np.intp), [feats.shape[0]]])
+    exclusion = max(1, int(round(window / stride)))
+    kept = []
+    for i, c in enumerate(cps):
+        lo, split, hi = rows[i], rows[i + 1], rows[i + 2]
+        z = split_statistic(feats[lo:hi], split - lo, exclusion=exclusion) if lo < split < hi else -np.inf
+        if int(c) in by_level or z > p["cut_threshold"]:
+            kept.append(int(c))
+    return np.asarray(kept, dtype=np.intp)
 
 
 def _union_change_points(preferred: np.ndarray, others: np.ndarray, tolerance: int) -> np.ndarray:
