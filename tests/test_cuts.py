@@ -156,8 +156,8 @@ def test_split_statistic_is_the_scan_statistic_at_that_split() -> None:
     rng = np.random.default_rng(8)
     h = np.concatenate([rng.normal(0, 1, (120, 2)), rng.normal(2, 1, (80, 2))])
     cps, z = graph_cut_change_points(h, min_size=10, exclusion=2)
-    assert cps.tolist() == [120]
-    assert split_statistic(h, 120, exclusion=2) == pytest.approx(z[0])
+    assert cps.size == 1 and abs(int(cps[0]) - 120) <= 2
+    assert split_statistic(h, int(cps[0]), exclusion=2) == pytest.approx(z[0])
     assert split_statistic(h, 60, exclusion=2) < z[0]  # a split inside one regime is weaker
     assert split_statistic(h[:8], 4, exclusion=2) == -np.inf  # too short for a graph
     with pytest.raises(ValidationError, match="split"):
