@@ -593,13 +593,15 @@ class DeepSegmenter(BaseSegmenter):
             # each step takes the label of its nearest window centre
             step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
             step_labels = merge_short_segments(step_labels, min_duration)
-            state_cps = _confirmed_switches(rec, feats, labels_to_change_points(step_labels), window, stride, p)
+            switches = labels_to_change_points(step_labels)
+            state_cps = _confirmed_switches(rec, feats, switches, window, stride, exclusion, p)
             cut_cps, _ = graph_cut_change_points(  # regime changes in the embedding graph
                 feats, min_size=max(exclusion, math.ceil(min_duration / stride)), exclusion=exclusion,
                 threshold=p["cut_threshold"],
             )
             cps = _union_change_points(state_cps, cut_cps * stride, tolerance=window)
             step_labels, next_state = _label_segments(step_labels, cps, next_state)
+            cps = labels_to_change_points(step_labels)  # less any dropped regime change
             if self.refine and cps.size:
                 refined = refine_boundaries(rec, cps, radius=max(1, window // 2))
                 step_labels = merge_short_segments(_relabel_at(step_labels, cps, refined), min_duration)
@@ -649,7 +651,7 @@ def _relative_eigengap(eigenvalues: np.ndarray) -> int:
 
 
 def _confirmed_switches(
-    rec: np.ndarray, feats: np.ndarray, cps: np.ndarray, window: int, stride: int, p: dict[str, Any]
+    rec: np.ndarray, feats: np.ndarray, cps: np.ndarray, window: int, stride: int, exclusion: int, p: dict[str, Any]
 ) -> np.ndarray:
     """The state switches ``cps`` that the data confirm: by the raw signal's F-test (a change of
     level or slope) or by the graph statistic of the windows between the neighbouring switches
@@ -661,7 +663,6 @@ def _confirmed_switches(
         return cps
     by_level = set(prune_boundaries(rec, cps, radius=window, alpha=p["alpha"]).tolist())
     rows = np.concatenate([[0], np.round(cps / stride).astype(np.intp), [feats.shape[0]]])
-    exclusion = max(1, int(round(window / stride)))
     kept = []
     for i, c in enumerate(cps):
         lo, split, hi = rows[i], rows[i + 1], rows[i + 2]
