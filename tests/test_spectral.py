@@ -86,6 +86,19 @@ def test_refine_boundaries_moves_to_the_jump():
         refine_boundaries(y, [300], radius=-1)
 
 
+def test_refine_boundaries_moves_only_where_two_lines_fit():
+    """A jump in a noisy line moves to the jump with or without the fit check; the switch
+    between two smooth oscillations, which no pair of lines fits, stays put with it."""
+    y = two_state(change=350)
+    assert refine_boundaries(y, [340], radius=15, max_misfit=4.0).tolist() == [350]
+    t = np.arange(700)
+    smooth = np.where(t < 350, np.sin(2 * np.pi * t / 40), 0.5 * np.sin(2 * np.pi * t / 25))[:, None]
+    assert refine_boundaries(smooth, [340], radius=15).tolist() != [340]
+    assert refine_boundaries(smooth, [340], radius=15, max_misfit=4.0).tolist() == [340]
+    with pytest.raises(ValidationError, match="max_misfit"):
+        refine_boundaries(y, [340], radius=15, max_misfit=-1.0)
+
+
 def test_two_state_signal_segmented_within_a_few_samples():
     seg = SpectralSegmenter(random_state=0).fit(two_state())
     assert seg.change_points_.size == 1

@@ -269,7 +269,9 @@ def _piecewise_linear_sse(prefix: list[np.ndarray], lo: int, hi: int) -> float:
     return float(np.sum(np.maximum(var_y - explained, 0.0)))
 
 
-def refine_boundaries(signal: Any, change_points: Any, radius: int, min_size: int = 2) -> np.ndarray:
+def refine_boundaries(
+    signal: Any, change_points: Any, radius: int, min_size: int = 2, max_misfit: float | None = None
+) -> np.ndarray:
     """Move each change point, within ``radius`` steps, to where it best splits the raw signal.
 
     Around every change point ``c`` (between its neighbours ``a`` and ``b``), the
@@ -279,6 +281,12 @@ def refine_boundaries(signal: Any, change_points: Any, radius: int, min_size: in
     (a level, slope or amplitude change all raise the residual of a wrong split). Sums
     are cumulative, so the cost is ``O(T D + C radius D)``. Change points are processed
     left to right using the already-refined left neighbour, and stay sorted and unique.
+
+    Two lines locate a jump; they say little about a change between two smooth motions
+    that neither fits. With ``max_misfit``, a change point moves only where the two lines
+    do fit: where the residual variance per value at the best split is at most
+    ``max_misfit`` times the noise variance of the stretch, estimated as half the variance
+    of its first differences (exact for white noise on a slowly varying signal).
 
     Parameters
     ----------
@@ -290,15 +298,20 @@ def refine_boundaries(signal: Any, change_points: Any, radius: int, min_size: in
         Largest move in steps.
     min_size : int
         Smallest segment a move may leave.
+    max_misfit : float, optional
+        Largest ratio of the two lines' residual variance to the noise variance at which a
+        change point still moves; None moves every one.
 
     Returns
     -------
     ndarray of int
     """
     x = check_trajectory(signal, "signal")
-    n = x.shape[0]
+    n, d = x.shape
     radius = check_int(radius, "radius", minimum=0)
     min_size = check_int(min_size, "min_size", minimum=1)
+    if max_misfit is not None:
+        max_misfit = check_real(max_misfit, "max_misfit", minimum=0.0)
     cps = _check_change_points(change_points, n).copy()
     if cps.size == 0 or radius == 0:
         return cps
@@ -314,6 +327,10 @@ def refine_boundaries(signal: Any, change_points: Any, radius: int, min_size: in
             _piecewise_linear_sse(prefix, lo, s) + _piecewise_linear_sse(prefix, s, hi)
             for s in range(first, last + 1)
         ]
+        if max_misfit is not None:
+            noise = 0.5 * float(np.mean(np.var(np.diff(x[lo:hi], axis=0), axis=0)))
+            if min(costs) / ((hi - lo) * d) > max_misfit * noise:
+                continue
         cps[i] = first + int(np.argmin(costs))
     return cps
 
