@@ -3,8 +3,8 @@
 * :class:`PeakKMeansSegmenter` — the paper's Algorithm 3 (peaks + k-means);
 * :class:`SpectralSegmenter` — the paper's eq. (2) on sliding-window features;
 * :class:`DeepSegmenter` — autoencoder + RNN + spectral clustering (needs ``segpromp[deep]``);
-* :mod:`~segpromp.segmentation.cuts` — change points where a nearest-neighbour graph of
-  per-step features is cut significantly (Chen & Zhang's scan statistic, top-down);
+* :mod:`~segpromp.segmentation.cuts` — change points where the nearest-neighbour graph of
+  a recording's windows is cut significantly (an edge-count scan, top-down);
 * :mod:`~segpromp.segmentation.metrics` — covering, F1 and adjusted Rand scores.
 
 ``DeepSegmenter`` is loaded on first use, so ``import segpromp.segmentation`` works

@@ -1,23 +1,41 @@
-"""Change points from a nearest-neighbour graph: significant cuts in time, found top-down.
+"""Regime changes in the raw windows of a recording: a lag-conditional edge-count scan, found top-down.
 
-This is the graph-based scan statistic of Chen & Zhang (2015, "Graph-based change-point
-detection", Ann. Statist. 43(1)) on a k-nearest-neighbour graph, with the binary
-segmentation scheme of ClaSP (Ermshaus et al. 2023): the rows of a feature matrix are
-time steps in order; each row is linked to its ``k`` nearest rows in feature space,
-skipping rows closer than ``exclusion`` steps in time (rows of overlapping windows are
-trivially similar). If a stretch is one stationary regime, its rows are exchangeable and
-the number of edges crossing a split at ``s`` has the permutation mean ``E(s)`` and
-variance ``V(s)`` of :func:`cut_profile`. Across a change of regime neighbours stay on
-their own side, so the observed count ``C(s)`` falls short:
-``z(s) = (E(s) - C(s)) / sqrt(ρ V(s))``, with ``ρ`` the variance inflation of rows that
-are not independent: by default the integrated autocorrelation time of the rows about
-their regimes' means (overlapping windows make neighbouring rows alike; a slow wander
-within a regime does too). A steady drift that dominates the rows' spread still reads
-as a series of changes: the graph cannot tell it from one. The best split of a stretch is the ``s`` with the
-largest ``z`` that leaves both parts at least ``min_size`` rows; it is kept when ``z``
-exceeds ``threshold``, and both parts are searched again on graphs of their own rows.
+**The graph.** A window is the stretch of ``w`` steps centred on a step, each channel's
+mean over the window removed (the window's shape and amplitude, its level aside),
+resampled to at most ``n_points`` points per channel. Every *query* window (centres every
+``step`` steps) is linked to its ``k`` nearest windows (Euclidean) among the windows
+centred at every ``database_step``-th step (every step unless the recording is long)
+whose centres lie more than ``w`` steps away: closer windows overlap and are trivially
+alike. With a window at every step, the nearest windows of a periodic motion are the same
+phase in other cycles, as in the subsequence k-NN of ClaSP (Ermshaus et al. 2023).
 
-Memory is ``O(m k)`` for ``m`` rows, never ``m x m``; more than ``max_nodes`` rows are thinned to evenly spaced ones first.
+**The statistic** is an edge count in the spirit of Chen & Zhang (2015, "Graph-based
+change-point detection", Ann. Statist. 43(1)): for a split at ``s`` of a stretch of ``n``
+steps, ``C(s)`` is the number of edges with one end before ``s`` and the other at or after
+it; across a change of regime the neighbours stay on their own side and ``C(s)`` falls
+short. The null keeps every edge's time lag ``d`` and puts the edge at any of its ``n - d``
+positions with equal probability, so it crosses ``s`` with probability
+``p(s; d) = min(s, d, n - s, n - d) / (n - d)`` and ``E(s) = Σ_e p_e(s)``. A query's ``k``
+edges are near-duplicates (neighbouring steps of one match), so a query counts as one
+unit whose edges cross together: ``V(s) = Σ_q (Σ_{e ∈ q} sqrt(p_e (1 - p_e)))²``, the
+largest variance those edges can have. Then ``z(s) = (E(s) - C(s)) / sqrt(ρ V(s))``, with
+``ρ`` the integrated autocorrelation time of the query windows about the means of the two
+parts (overlapping windows are alike; so are the windows of a slow wander).
+
+Conditioning on the lags, instead of permuting the windows as Chen & Zhang do, has two
+consequences: the exclusion zone biases nothing (the pairs it forbids are not in the null
+either), and windows that match only windows close in time (a slow drift) are compared
+with edges of the same short lags, not with edges between random windows.
+
+**The search** is ClaSP's binary segmentation: the best split of a stretch is the ``s``
+with the largest ``z`` that leaves both parts at least ``min_size`` steps and two windows
+(a shorter part has no windows apart from each other, so no edges of its own); it is kept when
+``z`` exceeds ``threshold``, and both parts are searched again on graphs of their own.
+A regime that recurs after another (A B A) is split only when the change is strong: the
+first split of the whole stretch has A on both sides.
+
+Memory is ``O(T L D / database_step + m k)`` for ``m`` query windows of ``L`` points and
+``D`` channels, never ``T x T``.
 """
 
 from __future__ import annotations
@@ -26,39 +44,13 @@ import math
 from typing import Any
 
 import numpy as np
+from sklearn import config_context
 from sklearn.neighbors import NearestNeighbors
 
-from .._validation import check_finite_array, check_int, check_real
+from .._validation import check_finite_array, check_int, check_real, check_trajectory
 from ..exceptions import ValidationError
 
 __all__ = ["cut_profile", "graph_cut_change_points", "integrated_autocorrelation_time", "split_statistic"]
-
-def _neighbour_edges(h: np.ndarray, k: int, exclusion: int) -> tuple[np.ndarray, np.ndarray]:
-    """Directed edges ``(rows, cols)``: each row to its ``k`` nearest rows farther than ``exclusion`` in time."""
-    m = h.shape[0]
-    n_query = min(m, k + 2 * exclusion + 1)
-    index = NearestNeighbors(n_neighbors=n_query).fit(h).kneighbors(h, return_distance=False)
-    eligible = np.abs(index - np.arange(m)[:, None]) > exclusion
-    order = np.argsort(~eligible, axis=1, kind="stable")[:, :k]  # nearest eligible first
-    index = np.take_along_axis(index, order, 1)
-    eligible = np.take_along_axis(eligible, order, 1)
-    rows = np.repeat(np.arange(m), index.shape[1]).reshape(index.shape)
-    return rows[eligible], index[eligible]
-
-
-def _undirected_edges(h: np.ndarray, k: int, exclusion: int) -> tuple[np.ndarray, np.ndarray]:
-    """The kNN graph's edges, each once, as ``(lo, hi)`` row pairs with ``lo < hi``."""
-    m = h.shape[0]
-    rows, cols = _neighbour_edges(h, k, exclusion)
-    pairs = np.unique(np.minimum(rows, cols) * m + np.maximum(rows, cols))
-    return pairs // m, pairs % m
-
-
-def _crossings(a: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
-    """For every split ``s``, the number of edges ``(a, b)`` with one end in ``[0, s)`` and one in ``[s, m)``."""
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    change = np.bincount(lo + 1, minlength=m + 1) - np.bincount(hi + 1, minlength=m + 1)
-    return np.cumsum(change)[:m].astype(np.float64)
 
 
 def integrated_autocorrelation_time(x: Any) -> float:
@@ -91,163 +83,226 @@ def integrated_autocorrelation_time(x: Any) -> float:
     return max(1.0, float(tau))
 
 
-def cut_profile(features: Any, n_neighbors: int = 10, exclusion: int = 0) -> dict[str, np.ndarray]:
-    """Edge crossings of every split of a feature sequence, with their permutation mean and variance.
+def _window_vectors(x: np.ndarray, window: int, centres: np.ndarray, n_points: int) -> np.ndarray:
+    """Windows of ``window`` steps centred at ``centres`` (clipped at the ends), channel means removed,
+    resampled to ``n_points`` points per channel: an ``(len(centres), n_points·D)`` float32 array."""
+    offsets = np.floor((np.arange(n_points) + 0.5) * (window / n_points)).astype(np.intp) - window // 2
+    idx = np.clip(centres[:, None] + offsets[None, :], 0, x.shape[0] - 1)
+    win = x[idx]  # (n, L, D)
+    win = win - win.mean(axis=1, keepdims=True)
+    return win.reshape(centres.size, -1).astype(np.float32)
 
-    The graph is the undirected union of every row's ``k`` nearest eligible rows. The
-    moments are Chen & Zhang's (2015, Lemma 3.1) for ``|G|`` edges and degrees ``|G_i|``
-    under random permutation of the rows: with ``p1 = 2s(m-s) / (m(m-1))`` and
-    ``p2 = 4s(s-1)(m-s)(m-s-1) / (m(m-1)(m-2)(m-3))``::
 
-        E = p1 |G|,    V = p2 |G| + (p1 / 2 - p2) Σ_i |G_i|² + (p2 - p1²) |G|²
+class _Graph:
+    """The graph of the windows of ``x`` centred in ``[lo, hi)`` (see the module); times relative to ``lo``.
 
-    The rows excluded from linking make ``E`` a slight overestimate for a stationary
-    stretch (pairs close in time are never linked, so fewer edges cross), i.e. the test is
-    conservative by about ``exclusion / m``.
+    A window near the ends of the stretch reaches into the rest of the recording, so that a
+    window is the same whichever stretch it is part of.
+    """
+
+    def __init__(
+        self, x: np.ndarray, lo: int, hi: int, window: int, step: int, n_neighbors: int, n_points: int,
+        database_step: int,
+    ):
+        self.n = hi - lo
+        self.queries = np.arange(0, self.n, step)
+        database = np.arange(0, self.n, database_step)
+        n_points = min(window, n_points)
+        self.rows = _window_vectors(x, window, lo + self.queries, n_points)
+        reach = math.ceil(window / database_step)
+        n_query = min(database.size, n_neighbors + 2 * reach + 1)
+        with config_context(working_memory=128):
+            index = NearestNeighbors(n_neighbors=n_query).fit(_window_vectors(x, window, lo + database, n_points)).kneighbors(
+                self.rows, return_distance=False
+            )
+        eligible = np.abs(database[index] - self.queries[:, None]) > window
+        order = np.argsort(~eligible, axis=1, kind="stable")[:, :n_neighbors]  # nearest eligible first
+        self.valid = np.take_along_axis(eligible, order, 1)
+        ends = database[np.take_along_axis(index, order, 1)]
+        self.first = np.minimum(self.queries[:, None], ends)
+        self.last = np.maximum(self.queries[:, None], ends)
+
+    def profile(self) -> dict[str, np.ndarray]:
+        """Crossings, null mean and variance at every query centre as a split (see the module)."""
+        n, splits = float(self.n), self.queries.astype(np.float64)
+        crossings = np.zeros(splits.size)
+        expected = np.zeros(splits.size)
+        variance = np.zeros(splits.size)
+        for start in range(0, splits.size, 64):  # 64 queries at a time: O(64 k m) memory
+            part = slice(start, start + 64)
+            first, last, valid = self.first[part, :, None], self.last[part, :, None], self.valid[part, :, None]
+            lag = (last - first).astype(np.float64)
+            s = splits[None, None, :]
+            crossings += np.sum(valid & (first < s) & (last >= s), axis=(0, 1))
+            p = np.minimum(np.minimum(s, lag), np.minimum(n - s, n - lag)) / np.maximum(n - lag, 1.0)
+            p = np.where(valid, np.clip(p, 0.0, 1.0), 0.0)
+            expected += p.sum(axis=(0, 1))
+            variance += (np.sqrt(p * (1.0 - p)).sum(axis=1) ** 2).sum(axis=0)
+        return {"splits": self.queries, "crossings": crossings, "expected": expected, "variance": variance}
+
+    def inflation(self, split_row: int) -> float:
+        """``ρ``: the integrated autocorrelation time of the query windows about their parts' means."""
+        a, b = self.rows[:split_row], self.rows[split_row:]
+        return integrated_autocorrelation_time(np.concatenate([a - a.mean(axis=0), b - b.mean(axis=0)]))
+
+
+def _check_graph_params(window: Any, step: Any, n_neighbors: Any, n_points: Any, database_step: Any) -> tuple[int, ...]:
+    return (
+        check_int(window, "window", minimum=2),
+        check_int(step, "step", minimum=1),
+        check_int(n_neighbors, "n_neighbors", minimum=1),
+        check_int(n_points, "n_points", minimum=1),
+        check_int(database_step, "database_step", minimum=1),
+    )
+
+
+def _searchable(n: int, window: int, n_neighbors: int, database_step: int) -> bool:
+    """Whether a stretch of ``n`` steps has enough windows beyond the overlap for every query's edges."""
+    return n // database_step > n_neighbors + 2 * math.ceil(window / database_step) + 1
+
+
+def cut_profile(
+    signal: Any, window: int, step: int = 1, n_neighbors: int = 10, n_points: int = 24, database_step: int = 1
+) -> dict[str, np.ndarray]:
+    """Edge crossings of every split of a recording, with their null mean and variance (see the module).
 
     Parameters
     ----------
-    features : array-like of shape (m, F)
-        One feature vector per time step, in time order.
+    signal : array-like of shape (T,) or (T, D)
+        The (scaled) recording.
+    window : int
+        Window length ``w`` in steps.
+    step : int
+        Steps between query windows; the splits are their centres.
     n_neighbors : int
-        ``k``: the nearest eligible rows each row is linked to.
-    exclusion : int
-        Rows at most this many steps apart in time are never linked.
+        ``k``: edges per query window.
+    n_points : int
+        Most points per channel a window is resampled to.
+    database_step : int
+        Steps between the windows a query may be linked to.
 
     Returns
     -------
     dict
-        ``"crossings"``, ``"expected"`` and ``"variance"``, each ``(m,)``: entry ``s``
-        concerns the split into rows ``[0, s)`` and ``[s, m)`` (entry 0 is the empty split).
+        ``"splits"`` (the query centres), ``"crossings"``, ``"expected"``, ``"variance"`` and
+        ``"z"`` (before the inflation ``ρ``), each of the same length.
     """
-    h = check_finite_array(features, "features", ndim=2)
-    m = h.shape[0]
-    k = check_int(n_neighbors, "n_neighbors", minimum=1)
-    e = check_int(exclusion, "exclusion", minimum=0)
-    if m < 2 * e + 4:
-        raise ValidationError(f"features needs at least 2 * exclusion + 4 = {2 * e + 4} rows, got {m}")
-    lo, hi = _undirected_edges(h, min(k, m - 1), e)
-    crossings = _crossings(lo, hi, m)
-    n_edges = float(lo.size)
-    degree_squares = float(np.sum((np.bincount(lo, minlength=m) + np.bincount(hi, minlength=m)) ** 2.0))
-    s, n = np.arange(m, dtype=np.float64), float(m)
-    p1 = 2.0 * s * (n - s) / (n * (n - 1.0))
-    p2 = 4.0 * s * (s - 1.0) * (n - s) * (n - s - 1.0) / (n * (n - 1.0) * (n - 2.0) * (n - 3.0))
-    expected = p1 * n_edges
-    variance = p2 * n_edges + (0.5 * p1 - p2) * degree_squares + (p2 - p1**2) * n_edges**2
-    return {"crossings": crossings, "expected": expected, "variance": np.maximum(variance, 0.0)}
+    x = check_trajectory(signal, "signal")
+    window, step, k, n_points, database_step = _check_graph_params(window, step, n_neighbors, n_points, database_step)
+    if not _searchable(x.shape[0], window, k, database_step):
+        raise ValidationError(
+            f"signal of {x.shape[0]} steps is too short for windows of {window} steps and {k} neighbours"
+        )
+    out = _Graph(x, 0, x.shape[0], window, step, k, n_points, database_step).profile()
+    out["z"] = (out["expected"] - out["crossings"]) / np.sqrt(np.maximum(out["variance"], 1e-12))
+    return out
 
 
-def _best_split(stretch: np.ndarray, allowed: np.ndarray, k: int, e: int, rho: float | None) -> tuple[int, float]:
-    """The allowed split with the largest ``z`` and its ``z`` after inflation (estimated when ``rho`` is None)."""
-    profile = cut_profile(stretch, n_neighbors=k, exclusion=e)
-    sd = np.sqrt(np.maximum(profile["variance"], 1e-12))
-    z = np.where(allowed, (profile["expected"] - profile["crossings"]) / sd, -np.inf)
-    best = int(np.argmax(z))
-    if rho is None:
-        within = np.concatenate([stretch[:best] - stretch[:best].mean(0), stretch[best:] - stretch[best:].mean(0)])
-        rho = integrated_autocorrelation_time(within)
-    return best, float(z[best]) / math.sqrt(rho)
+def _best_split(graph: _Graph, allowed: np.ndarray) -> tuple[int, float]:
+    """The allowed split (a query centre) with the largest ``z``, and that ``z`` after inflation."""
+    profile = graph.profile()
+    z = (profile["expected"] - profile["crossings"]) / np.sqrt(np.maximum(profile["variance"], 1e-12))
+    z = np.where(allowed, z, -np.inf)
+    row = int(np.argmax(z))
+    return int(graph.queries[row]), float(z[row]) / math.sqrt(graph.inflation(row))
 
 
 def split_statistic(
-    features: Any, split: int, exclusion: int = 0, n_neighbors: int = 10, inflation: float | None = None
+    signal: Any, window: int, split: int, lo: int = 0, hi: int | None = None, step: int = 1, n_neighbors: int = 10,
+    n_points: int = 24, database_step: int = 1,
 ) -> float:
-    """``z`` of one given split of a stretch (see the module), e.g. to confirm a change found otherwise.
+    """``z`` (after inflation) of one given split of a stretch, e.g. to confirm a change found otherwise.
+
+    The split is moved to the nearest query centre (at most ``step / 2`` steps away).
 
     Parameters
     ----------
-    features : array-like of shape (m, F)
-        The stretch's rows, in time order.
+    signal : array-like of shape (T,) or (T, D)
+        The (scaled) recording.
+    window, step, n_neighbors, n_points, database_step
+        As for :func:`cut_profile`.
     split : int
-        First row of the second part, in ``(0, m)``.
-    exclusion, n_neighbors, inflation
-        As for :func:`graph_cut_change_points`.
+        First step of the second part, in ``(lo, hi)``.
+    lo, hi : int
+        The stretch ``[lo, hi)`` of the recording that is split (default: all of it).
 
     Returns
     -------
     float
-        ``-inf`` when the stretch is too short to build the graph.
+        ``-inf`` when the stretch is too short for the graph or the split too close to an end.
     """
-    h = check_finite_array(features, "features", ndim=2)
-    m = h.shape[0]
-    split = check_int(split, "split", minimum=1, maximum=max(1, m - 1))
-    e = check_int(exclusion, "exclusion", minimum=0)
-    k = check_int(n_neighbors, "n_neighbors", minimum=1)
-    rho = None if inflation is None else check_real(inflation, "inflation", minimum=1.0)
-    if m < 2 * e + k + 4:
+    x = check_trajectory(signal, "signal")
+    window, step, k, n_points, database_step = _check_graph_params(window, step, n_neighbors, n_points, database_step)
+    hi = x.shape[0] if hi is None else check_int(hi, "hi", minimum=2, maximum=x.shape[0])
+    lo = check_int(lo, "lo", minimum=0, maximum=hi - 2)
+    split = check_int(split, "split", minimum=lo + 1, maximum=hi - 1)
+    if not _searchable(hi - lo, window, k, database_step):
         return -np.inf
-    return _best_split(h, np.arange(m) == split, k, e, rho)[1]
+    graph = _Graph(x, lo, hi, window, step, k, n_points, database_step)
+    row = int(np.argmin(np.abs(graph.queries - (split - lo))))
+    if row == 0:
+        return -np.inf
+    return _best_split(graph, np.arange(graph.queries.size) == row)[1]
 
 
 def graph_cut_change_points(
-    features: Any,
+    signal: Any,
+    window: int,
     min_size: int,
-    exclusion: int = 0,
-    n_neighbors: int = 10,
+    step: int = 1,
     threshold: float = 3.0,
-    inflation: float | None = None,
-    max_nodes: int = 2000,
+    n_neighbors: int = 10,
+    n_points: int = 24,
+    database_step: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Top-down change points where the nearest-neighbour graph is cut significantly (see the module).
+    """Top-down change points where the window graph is cut significantly (see the module).
 
     Parameters
     ----------
-    features : array-like of shape (m, F)
-        One feature vector per time step, in time order.
+    signal : array-like of shape (T,) or (T, D)
+        The (scaled) recording.
+    window : int
+        Window length ``w`` in steps.
     min_size : int
-        Fewest rows either side of a split may keep.
-    exclusion : int
-        Rows at most this many steps apart are never linked (overlapping windows).
-    n_neighbors : int
-        Edges per row.
+        Fewest steps either side of a split may keep.
+    step : int
+        Steps between query windows (the candidate splits).
     threshold : float
         Smallest ``z`` of a kept split.
-    inflation : float, optional
-        ``ρ``, the variance inflation of dependent rows (>= 1). When None, it is estimated
-        for each tested stretch as the :func:`integrated_autocorrelation_time` of its rows
-        about the means of the two parts of the best split: the rows' dependence within
-        the regimes (overlapping windows, a slow wander), not the change between them. A
-        further change inside a part counts as dependence too, so a regime that recurs
-        after the next one (A B A) is split only when the change is strong; pass a fixed
-        inflation for such data.
-    max_nodes : int
-        Most rows a graph is built on: longer sequences are thinned to evenly spaced rows
-        (``exclusion``, ``min_size`` and a given ``inflation`` shrink with them).
+    n_neighbors, n_points, database_step
+        As for :func:`cut_profile`.
 
     Returns
     -------
     change_points : ndarray of int
-        Sorted row indices, strictly inside ``(0, m)``.
+        Sorted steps, strictly inside ``(0, T)``.
     statistics : ndarray of float
         ``z`` of each change point.
     """
-    h = check_finite_array(features, "features", ndim=2)
+    x = check_trajectory(signal, "signal")
     min_size = check_int(min_size, "min_size", minimum=1)
-    exclusion = check_int(exclusion, "exclusion", minimum=0)
-    k = check_int(n_neighbors, "n_neighbors", minimum=1)
     threshold = check_real(threshold, "threshold")
-    if inflation is not None:
-        inflation = check_real(inflation, "inflation", minimum=1.0)
-    max_nodes = check_int(max_nodes, "max_nodes", minimum=2)
-    step = max(1, math.ceil(h.shape[0] / max_nodes))
-    nodes = h[::step]
-    e = math.ceil(exclusion / step)
-    size = max(1, math.ceil(min_size / step))
-    fixed_rho = None if inflation is None else max(1.0, inflation / step)
+    window, step, k, n_points, database_step = _check_graph_params(window, step, n_neighbors, n_points, database_step)
+    n_steps = x.shape[0]
+    # a part shorter than two windows has no windows apart from each other, so no edges of its own
+    part = max(min_size, 2 * window)
 
     found: list[tuple[int, float]] = []
-    stack = [(0, nodes.shape[0])]
+    stack = [(0, n_steps)]
     while stack:
         lo, hi = stack.pop()
-        m = hi - lo
-        if m < 2 * size or m < 2 * e + k + 4:
+        if hi - lo < 2 * part or not _searchable(hi - lo, window, k, database_step):
             continue
-        s = np.arange(m)
-        best, z_best = _best_split(nodes[lo:hi], (s >= size) & (s <= m - size), k, e, fixed_rho)
-        if z_best > threshold:
-            found.append((lo + best, z_best))
-            stack += [(lo, lo + best), (lo + best, hi)]
+        graph = _Graph(x, lo, hi, window, step, k, n_points, database_step)
+        allowed = (graph.queries >= part) & (graph.queries <= hi - lo - part)
+        if not allowed.any():
+            continue
+        split, z = _best_split(graph, allowed)
+        if z > threshold:
+            found.append((lo + split, z))
+            stack += [(lo, lo + split), (lo + split, hi)]
     found.sort()
-    cps = np.array([c * step for c, _ in found], dtype=np.intp)
-    return cps, np.array([z for _, z in found], dtype=np.float64)
+    return (
+        np.array([c for c, _ in found], dtype=np.intp),
+        np.array([z for _, z in found], dtype=np.float64),
+    )

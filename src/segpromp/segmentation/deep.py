@@ -50,17 +50,15 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
      is kept when the data confirm it: the raw signal's F-test of
      :func:`~segpromp.segmentation.spectral.prune_boundaries` (one line per channel
      against two, over ``2 w`` steps either side; a change of level or slope) at
-     family-wise level ``alpha``, or the graph statistic below at that very split of the
-     windows between the neighbouring switches, above ``cut_threshold`` (a change of
-     shape, frequency or amplitude);
-   * *regime changes*: the graph-based scan statistic of Chen & Zhang (2015) on the
-     k-nearest-neighbour graph of the windows' embeddings joined with the raw
-     descriptors (:func:`~segpromp.segmentation.cuts.graph_cut_change_points`): windows
-     whose centres are at most ``w`` steps apart (they overlap) are never linked, the
-     variance is inflated by the windows' integrated autocorrelation time within the two
-     regimes, and a split is kept when its ``z`` exceeds ``cut_threshold``, searched
-     top-down (binary segmentation). It finds changes of shape that the state
-     clustering merges.
+     family-wise level ``alpha``, or the raw-window graph statistic below at that very
+     split of the stretch between the neighbouring switches, above ``cut_threshold`` (a
+     change of shape, frequency or amplitude);
+   * *regime changes*: the lag-conditional edge-count scan of
+     :mod:`~segpromp.segmentation.cuts` on the k-nearest-neighbour graph of the scaled
+     signal's windows of ``w`` steps (queries at the window centres, linked to windows
+     at every step more than ``w`` steps away), searched top-down and kept above
+     ``cut_threshold`` (:func:`~segpromp.segmentation.cuts.graph_cut_change_points`). It
+     finds changes of shape that the state clustering merges.
 
    The union (a regime change within ``w`` steps of a state switch is the same change)
    is labelled segment by segment: each takes its most frequent state that differs from
@@ -71,10 +69,13 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    points are then refined within ``w / 2`` steps (a window-centred descriptor changes
    over the ``w`` steps around a change, so the change lies within half a window of where
    the labels switch) on the scaled signal
-   (:func:`~segpromp.segmentation.spectral.refine_boundaries`), and runs the refinement
-   made too short are merged again.
+   (:func:`~segpromp.segmentation.spectral.refine_boundaries`), but only where two lines
+   fit the stretch to within four times its noise variance: lines locate a jump, not the
+   switch between two smooth motions. Slivers shorter than ``min_duration / 2`` that the
+   refinement leaves are merged.
 
-Memory is ``O(T·k)``: no ``T x T`` matrix is built anywhere.
+Memory is ``O(T·k)``: no ``T x T`` matrix is built anywhere (the raw-window graph links at
+most 2000 query windows to at most 20 000 windows, thinned evenly on long recordings).
 """
 
 from __future__ import annotations
@@ -95,6 +96,9 @@ __all__ = ["DeepSegmenter", "manifold_penalty", "dominant_period"]
 
 _RESAMPLED = 24  # points per channel and window fed to the autoencoder (at most)
 _LANDMARKS = 800  # most hidden states the spectral graph is built on (evenly spaced in time)
+_MAX_QUERIES = 2000  # most query windows of a raw-window graph (segmentation.cuts)
+_MAX_DATABASE = 20000  # most windows a query window may be linked to
+_LINE_MISFIT = 4.0  # a boundary is refined on lines only where they fit to within 4x the noise variance
 
 
 def _torch() -> Any:
@@ -263,8 +267,9 @@ class DeepSegmenter(BaseSegmenter):
     alpha : float
         Family-wise level of the F-test that confirms a state switch on the raw signal.
     cut_threshold : float
-        Smallest ``z`` of a regime change in the embedding graph (the scan statistic's
-        permutation z-score after variance inflation).
+        Smallest ``z`` of a regime change in the raw-window graph (the scan statistic's
+        z-score under its lag-conditional null, after variance inflation), and of a state
+        switch confirmed by that graph.
     refine : bool
         Refine the change points on the raw signal.
     device : str
@@ -411,7 +416,7 @@ class DeepSegmenter(BaseSegmenter):
         history["rnn"] = rnn_history
         self.loss_history_ = history
 
-        labels = self._cluster(scaled, embeddings, hidden, horizon, window, stride, p, rng)
+        labels = self._cluster(scaled, hidden, horizon, window, stride, p, rng)
         single = len(recordings) == 1
         self.embedding_ = embeddings[0] if single else embeddings
         self.hidden_states_ = hidden[0] if single else hidden
@@ -547,7 +552,6 @@ class DeepSegmenter(BaseSegmenter):
     def _cluster(
         self,
         scaled: list[np.ndarray],
-        embeddings: list[np.ndarray],
         hidden: list[np.ndarray],
         horizon: int,
         window: int,
@@ -578,33 +582,30 @@ class DeepSegmenter(BaseSegmenter):
             min_duration = p["min_duration"]
         else:  # a phase lasts at least one window and 5 % of the shortest recording
             min_duration = max(window, min(h.shape[0] * stride for h in hidden) // 20)
-        cut_features = np.split(
-            np.concatenate([_standardised_block(np.concatenate(embeddings)), raw], axis=1),
-            np.cumsum([e.shape[0] for e in embeddings])[:-1],
-        )
-        exclusion = max(1, int(round(window / stride)))  # rows of windows that overlap
         labels = []
         # a regime the clustering merged becomes a new state only in a single recording: with
         # several, a state is what the joint clustering finds recurring (and n_states is kept)
         single = len(scaled) == 1 and p["n_states"] is None
         next_state = int(max(lab.max() for lab in window_labels)) + 1 if single else None
-        for rec, lab, feats in zip(scaled, window_labels, cut_features):
+        for rec, lab in zip(scaled, window_labels):
             n = rec.shape[0]
+            graph = dict(  # the raw-window graph of segmentation.cuts, at the window centres
+                window=window, step=max(stride, math.ceil(n / _MAX_QUERIES)),
+                database_step=max(1, math.ceil(n / _MAX_DATABASE)),
+            )
             # each step takes the label of its nearest window centre
             step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
             step_labels = merge_short_segments(step_labels, min_duration)
             switches = labels_to_change_points(step_labels)
-            state_cps = _confirmed_switches(rec, feats, switches, window, stride, exclusion, p)
-            cut_cps, _ = graph_cut_change_points(  # regime changes in the embedding graph
-                feats, min_size=max(exclusion, math.ceil(min_duration / stride)), exclusion=exclusion,
-                threshold=p["cut_threshold"],
-            )
-            cps = _union_change_points(state_cps, cut_cps * stride, tolerance=window)
+            state_cps = _confirmed_switches(rec, switches, window, graph, p)
+            cut_cps, _ = graph_cut_change_points(rec, min_size=min_duration, threshold=p["cut_threshold"], **graph)
+            cps = _union_change_points(state_cps, cut_cps, tolerance=window)
             step_labels, next_state = _label_segments(step_labels, cps, next_state)
             cps = labels_to_change_points(step_labels)  # less any dropped regime change
             if self.refine and cps.size:
-                refined = refine_boundaries(rec, cps, radius=max(1, window // 2))
-                step_labels = merge_short_segments(_relabel_at(step_labels, cps, refined), min_duration)
+                refined = refine_boundaries(rec, cps, radius=max(1, window // 2), max_misfit=_LINE_MISFIT)
+                # refinement moves a boundary by at most w / 2: only slivers it leaves are merged
+                step_labels = merge_short_segments(_relabel_at(step_labels, cps, refined), max(1, min_duration // 2))
             labels.append(step_labels)
         return labels
 
@@ -651,24 +652,23 @@ def _relative_eigengap(eigenvalues: np.ndarray) -> int:
 
 
 def _confirmed_switches(
-    rec: np.ndarray, feats: np.ndarray, cps: np.ndarray, window: int, stride: int, exclusion: int, p: dict[str, Any]
+    rec: np.ndarray, cps: np.ndarray, window: int, graph: dict[str, int], p: dict[str, Any]
 ) -> np.ndarray:
     """The state switches ``cps`` that the data confirm: by the raw signal's F-test (a change of
-    level or slope) or by the graph statistic of the windows between the neighbouring switches
-    (a change of shape, frequency or amplitude)."""
+    level or slope) or by the raw-window graph statistic of the stretch between the neighbouring
+    switches split there (a change of shape, frequency or amplitude)."""
     from .cuts import split_statistic
     from .spectral import prune_boundaries
 
     if cps.size == 0:
         return cps
     by_level = set(prune_boundaries(rec, cps, radius=window, alpha=p["alpha"]).tolist())
-    rows = np.concatenate([[0], np.round(cps / stride).astype(np.intp), [feats.shape[0]]])
-    kept = []
-    for i, c in enumerate(cps):
-        lo, split, hi = rows[i], rows[i + 1], rows[i + 2]
-        z = split_statistic(feats[lo:hi], split - lo, exclusion=exclusion) if lo < split < hi else -np.inf
-        if int(c) in by_level or z > p["cut_threshold"]:
-            kept.append(int(c))
+    bounds = np.concatenate([[0], cps, [rec.shape[0]]]).astype(np.intp)
+    kept = [
+        int(c)
+        for lo, c, hi in zip(bounds[:-2], bounds[1:-1], bounds[2:])
+        if int(c) in by_level or split_statistic(rec, split=int(c), lo=int(lo), hi=int(hi), **graph) > p["cut_threshold"]
+    ]
     return np.asarray(kept, dtype=np.intp)
 
 
