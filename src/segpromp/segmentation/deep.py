@@ -192,8 +192,9 @@ class _Windows:
         self.n_points = min(window, _RESAMPLED)
         box = max(1, int(round(window / self.n_points)))
         self.smooth = uniform_filter1d(x, size=box, axis=0, mode="nearest") if box > 1 else x
-        offsets = (np.arange(self.n_points) + 0.5) * (window / self.n_points) - window / 2.0
-        self.offsets = np.round(offsets).astype(np.intp)
+        # the sample nearest the middle of each of L equal parts of the window: L distinct steps
+        offsets = np.floor((np.arange(self.n_points) + 0.5) * (window / self.n_points)).astype(np.intp)
+        self.offsets = offsets - window // 2
         self.centres = np.arange(0, x.shape[0], stride, dtype=np.intp)
 
     def __len__(self) -> int:
