@@ -18,7 +18,10 @@ torch's allocations too).
 Prints one JSON document and a Markdown table; ``--out FILE.json`` also writes the JSON
 (and the table beside it, ``FILE.md``).
 
-Usage: ``python benchmarks/segmentation.py [--quick] [--scale] [--suites paper grating tssb] [--out FILE.json]``
+``--deep-seeds K`` (default 3) also runs DeepSegmenter with ``random_state`` 1 .. K-1 and
+reports the spread of its covering (the table's row is ``random_state=0``).
+
+Usage: ``python benchmarks/segmentation.py [--quick] [--scale] [--deep-seeds K] [--suites paper grating tssb] [--out FILE.json]``
 """
 
 from __future__ import annotations
@@ -73,10 +76,10 @@ def _znorm(x: np.ndarray) -> np.ndarray:
     return (x - x.mean(axis=0)) / sd
 
 
-def method_runner(name: str) -> Callable[[np.ndarray], np.ndarray]:
-    """A function recording ``(T, D)`` -> predicted change points."""
+def method_runner(name: str, seed: int = 0) -> Callable[[np.ndarray], np.ndarray]:
+    """A function recording ``(T, D)`` -> predicted change points (``seed``: DeepSegmenter's random_state)."""
     if name == "deep":
-        return lambda x: sp.DeepSegmenter(random_state=0, verbose=False).fit(x).change_points_
+        return lambda x: sp.DeepSegmenter(random_state=seed, verbose=False).fit(x).change_points_
     if name == "spectral":
         return lambda x: sp.SpectralSegmenter(random_state=0).fit(x).change_points_
     if name == "peaks_kmeans":
@@ -100,8 +103,8 @@ def method_runner(name: str) -> Callable[[np.ndarray], np.ndarray]:
     raise ValueError(f"unknown method {name!r}")
 
 
-def run_suite(method: str, items: list[tuple[str, np.ndarray, np.ndarray]]) -> dict[str, Any]:
-    runner = method_runner(method)
+def run_suite(method: str, items: list[tuple[str, np.ndarray, np.ndarray]], seed: int = 0) -> dict[str, Any]:
+    runner = method_runner(method, seed)
     covers, f1s, per_item = [], [], {}
     start = time.perf_counter()
     for name, x, true_cps in items:
@@ -185,6 +188,14 @@ def markdown(results: dict[str, Any]) -> str:
             r = results["suites"][s].get(method)
             cells.append("—|—|—" if r is None else f"{r['covering']:.3f} | {r['f1']:.3f} | {r['seconds']:.1f}")
         rows.append(f"| {method} | " + " | ".join(cells) + " |")
+    spreads = [
+        f"{s} {r['deep_seeds']['mean']:.3f} ({r['deep_seeds']['min']:.3f}-{r['deep_seeds']['max']:.3f})"
+        for s, r in ((s, results["suites"][s]) for s in suites) if "deep_seeds" in r
+    ]
+    if spreads:
+        n_seeds = len(next(r["deep_seeds"] for r in results["suites"].values() if "deep_seeds" in r)["covering_per_seed"])
+        rows.append("")
+        rows.append(f"DeepSegmenter covering over random_state 0..{n_seeds - 1}, mean (min-max): " + ", ".join(spreads))
     if "grating_joint" in results:
         j = results["grating_joint"]
         rows.append("")
@@ -208,6 +219,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--suites", nargs="*", choices=SUITES, default=list(SUITES))
     parser.add_argument("--methods", nargs="*", choices=METHODS, default=list(METHODS))
     parser.add_argument("--out", type=Path, default=None, help="write the JSON here (and the table as .md)")
+    parser.add_argument("--deep-seeds", type=int, default=3,
+                        help="also run DeepSegmenter with random_state 1 .. K-1 and report the covering's spread")
     args = parser.parse_args(argv)
 
     results: dict[str, Any] = {"quick": args.quick, "suites": {}}
@@ -218,6 +231,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             progress(f"{suite}: {method} on {len(items)} recordings")
             results["suites"][suite][method] = run_suite(method, items)
         ref = results["suites"][suite]
+        if "deep" in ref and args.deep_seeds > 1:
+            covers = [ref["deep"]["covering"]]
+            for seed in range(1, args.deep_seeds):
+                progress(f"{suite}: deep with random_state={seed}")
+                covers.append(run_suite("deep", items, seed)["covering"])
+            ref["deep_seeds"] = {
+                "covering_per_seed": covers, "mean": float(np.mean(covers)),
+                "min": float(np.min(covers)), "max": float(np.max(covers)),
+            }
         if "deep" in ref and "clasp" in ref:
             ref["deep_vs_clasp_time_ratio"] = ref["deep"]["seconds"] / max(ref["clasp"]["seconds"], 1e-9)
     if "grating" in args.suites and "deep" in args.methods:
