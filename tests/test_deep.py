@@ -215,3 +215,25 @@ def test_segments_cut_inside_one_state_become_a_new_state_unless_states_are_fixe
     # a segment takes its most frequent state that differs from the previous one
     mixed, _ = _label_segments(np.array([0, 0, 0, 1, 0, 0, 2, 2]), np.array([3, 6]), next_state=3)
     assert mixed.tolist() == [0, 0, 0, 1, 1, 1, 2, 2]
+
+
+def test_a_switch_inside_one_smooth_motion_is_not_confirmed_by_lines() -> None:
+    """On a slow, noise-free wave the F-test calls any split significant, but two lines do not
+    fit there, so only the graph could confirm the switches (and it does not); at a jump in a
+    noisy signal the lines fit and the F-test confirms although the graph does not."""
+    from segpromp.segmentation.cuts import split_statistic
+    from segpromp.segmentation.deep import _confirmed_switches
+    from segpromp.segmentation.spectral import prune_boundaries
+
+    p = {"alpha": 0.01, "cut_threshold": 3.0}
+    graph = dict(window=40, step=8, database_step=1)
+    t = np.arange(1200)
+    wave = np.sin(2 * np.pi * t / 600)[:, None]
+    switches = np.array([300, 900])
+    assert prune_boundaries(wave, switches, radius=40).tolist() == [300, 900]
+    assert _confirmed_switches(wave, switches, 40, graph, p).size == 0
+
+    rng = np.random.default_rng(0)
+    jump = np.where(t[:160] < 80, 0.0, 1.0)[:, None] + 0.1 * rng.standard_normal((160, 1))
+    assert split_statistic(jump, split=80, **graph) < p["cut_threshold"]
+    assert _confirmed_switches(jump, np.array([80]), 40, graph, p).tolist() == [80]

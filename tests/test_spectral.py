@@ -12,6 +12,7 @@ from segpromp.segmentation.spectral import (
     quadrature_amplitude,
     refine_boundaries,
     spectral_state_labels,
+    two_line_misfit,
     window_features,
 )
 
@@ -196,3 +197,16 @@ def test_paper_trajectory_covering_beats_the_baseline():
     _, y, truth = sp.datasets.paper_trajectory(random_state=1)
     seg = SpectralSegmenter(random_state=0).fit(y)
     assert sp.metrics.covering(truth.change_points, seg.change_points_, y.size) > 0.75
+
+
+def test_two_line_misfit_is_about_one_at_a_jump_and_large_on_smooth_motion():
+    y = two_state(change=350)
+    assert two_line_misfit(y, 345, radius=15) < 2.0
+    t = np.arange(700)
+    smooth = np.sin(2 * np.pi * t / 40)[:, None]
+    assert two_line_misfit(smooth, 350, radius=15) > 10
+    assert two_line_misfit(y, 345, radius=15, lo=343, hi=346) == np.inf  # too short to split
+    with pytest.raises(ValidationError, match="change_point"):
+        two_line_misfit(y, 0, radius=15)
+    with pytest.raises(ValidationError, match="radius"):
+        two_line_misfit(y, 345, radius=0)

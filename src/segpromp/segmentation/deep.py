@@ -50,9 +50,12 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
      is kept when the data confirm it: the raw signal's F-test of
      :func:`~segpromp.segmentation.spectral.prune_boundaries` (one line per channel
      against two, over ``2 w`` steps either side; a change of level or slope) at
-     family-wise level ``alpha``, or the raw-window graph statistic below at that very
-     split of the stretch between the neighbouring switches, above ``cut_threshold`` (a
-     change of shape, frequency or amplitude);
+     family-wise level ``alpha``, provided that two lines fit the signal there (their
+     :func:`~segpromp.segmentation.spectral.two_line_misfit` over ``w`` steps either side
+     is at most 4: within four times the noise variance; on a smooth motion that lines do
+     not describe, every split is "significant"), or the raw-window graph statistic below
+     at that very split of the stretch between the neighbouring switches, above
+     ``cut_threshold`` (a change of shape, frequency or amplitude);
    * *regime changes*: the lag-conditional edge-count scan of
      :mod:`~segpromp.segmentation.cuts` on the k-nearest-neighbour graph of the scaled
      signal's windows of ``w`` steps (queries at the window centres, linked to windows
@@ -69,10 +72,9 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    points are then refined within ``w / 2`` steps (a window-centred descriptor changes
    over the ``w`` steps around a change, so the change lies within half a window of where
    the labels switch) on the scaled signal
-   (:func:`~segpromp.segmentation.spectral.refine_boundaries`), but only where two lines
-   fit the stretch to within four times its noise variance: lines locate a jump, not the
-   switch between two smooth motions. Slivers shorter than ``min_duration / 2`` that the
-   refinement leaves are merged.
+   (:func:`~segpromp.segmentation.spectral.refine_boundaries`), again only where two
+   lines fit (misfit at most 4): lines locate a jump, not the switch between two smooth
+   motions. Slivers shorter than ``min_duration / 2`` that the refinement leaves are merged.
 
 Memory is ``O(T·k)``: no ``T x T`` matrix is built anywhere (the raw-window graph links at
 most 2000 query windows to at most 20 000 windows, thinned evenly on long recordings).
@@ -98,7 +100,7 @@ _RESAMPLED = 24  # points per channel and window fed to the autoencoder (at most
 _LANDMARKS = 800  # most hidden states the spectral graph is built on (evenly spaced in time)
 _MAX_QUERIES = 2000  # most query windows of a raw-window graph (segmentation.cuts)
 _MAX_DATABASE = 20000  # most windows a query window may be linked to
-_LINE_MISFIT = 4.0  # a boundary is refined on lines only where they fit to within 4x the noise variance
+_LINE_MISFIT = 4.0  # lines test and refine a boundary only where they fit to within 4x the noise variance
 
 
 def _torch() -> Any:
@@ -656,20 +658,22 @@ def _confirmed_switches(
     rec: np.ndarray, cps: np.ndarray, window: int, graph: dict[str, int], p: dict[str, Any]
 ) -> np.ndarray:
     """The state switches ``cps`` that the data confirm: by the raw signal's F-test (a change of
-    level or slope) or by the raw-window graph statistic of the stretch between the neighbouring
-    switches split there (a change of shape, frequency or amplitude)."""
+    level or slope) where two lines fit the signal around the switch, or by the raw-window
+    graph statistic of the stretch between the neighbouring switches split there (a change of
+    shape, frequency or amplitude)."""
     from .cuts import split_statistic
-    from .spectral import prune_boundaries
+    from .spectral import prune_boundaries, two_line_misfit
 
     if cps.size == 0:
         return cps
     by_level = set(prune_boundaries(rec, cps, radius=window, alpha=p["alpha"]).tolist())
     bounds = np.concatenate([[0], cps, [rec.shape[0]]]).astype(np.intp)
-    kept = [
-        int(c)
-        for lo, c, hi in zip(bounds[:-2], bounds[1:-1], bounds[2:])
-        if int(c) in by_level or split_statistic(rec, split=int(c), lo=int(lo), hi=int(hi), **graph) > p["cut_threshold"]
-    ]
+    kept = []
+    for lo, c, hi in zip(bounds[:-2], bounds[1:-1], bounds[2:]):
+        lo, c, hi = int(lo), int(c), int(hi)
+        lines_fit = two_line_misfit(rec, c, radius=max(1, window // 2), lo=lo, hi=hi) <= _LINE_MISFIT
+        if (c in by_level and lines_fit) or split_statistic(rec, split=c, lo=lo, hi=hi, **graph) > p["cut_threshold"]:
+            kept.append(c)
     return np.asarray(kept, dtype=np.intp)
 
 

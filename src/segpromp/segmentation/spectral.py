@@ -25,7 +25,7 @@ from ..exceptions import ValidationError
 from .base import BaseSegmenter, _check_change_points, labels_to_change_points, labels_to_segments, merge_short_segments
 
 __all__ = ["SpectralSegmenter", "spectral_state_labels", "refine_boundaries", "window_features", "quadrature_amplitude",
-           "prune_boundaries"]
+           "prune_boundaries", "two_line_misfit"]
 
 
 def _int_seed(rng: np.random.RandomState) -> int:
@@ -284,9 +284,7 @@ def refine_boundaries(
 
     Two lines locate a jump; they say little about a change between two smooth motions
     that neither fits. With ``max_misfit``, a change point moves only where the two lines
-    do fit: where the residual variance per value at the best split is at most
-    ``max_misfit`` times the noise variance of the stretch, estimated as half the variance
-    of its first differences (exact for white noise on a slowly varying signal).
+    do fit: where their :func:`two_line_misfit` at the best split is at most ``max_misfit``.
 
     Parameters
     ----------
@@ -307,32 +305,76 @@ def refine_boundaries(
     ndarray of int
     """
     x = check_trajectory(signal, "signal")
-    n, d = x.shape
     radius = check_int(radius, "radius", minimum=0)
     min_size = check_int(min_size, "min_size", minimum=1)
     if max_misfit is not None:
         max_misfit = check_real(max_misfit, "max_misfit", minimum=0.0)
-    cps = _check_change_points(change_points, n).copy()
+    cps = _check_change_points(change_points, x.shape[0]).copy()
     if cps.size == 0 or radius == 0:
         return cps
     prefix = _prefix_sums(x)
     for i, c in enumerate(cps):
         a = cps[i - 1] if i > 0 else 0
-        b = cps[i + 1] if i + 1 < cps.size else n
-        lo, hi = max(a, c - 2 * radius), min(b, c + 2 * radius)
-        first, last = max(lo + min_size, c - radius), min(hi - min_size, c + radius)
-        if first > last:
-            continue
-        costs = [
-            _piecewise_linear_sse(prefix, lo, s) + _piecewise_linear_sse(prefix, s, hi)
-            for s in range(first, last + 1)
-        ]
-        if max_misfit is not None:
-            noise = 0.5 * float(np.mean(np.var(np.diff(x[lo:hi], axis=0), axis=0)))
-            if min(costs) / ((hi - lo) * d) > max_misfit * noise:
-                continue
-        cps[i] = first + int(np.argmin(costs))
+        b = cps[i + 1] if i + 1 < cps.size else x.shape[0]
+        best = _best_line_split(x, prefix, int(c), int(a), int(b), radius, min_size)
+        if best is not None and (max_misfit is None or best[1] <= max_misfit):
+            cps[i] = best[0]
     return cps
+
+
+def _best_line_split(
+    x: np.ndarray, prefix: list[np.ndarray], c: int, a: int, b: int, radius: int, min_size: int
+) -> tuple[int, float] | None:
+    """The split ``s`` with ``|s - c| <= radius`` of ``[max(a, c - 2 radius), min(b, c + 2 radius))``
+    that two lines per channel fit best, and their misfit there (see :func:`two_line_misfit`);
+    None when no split leaves ``min_size`` steps either side."""
+    lo, hi = max(a, c - 2 * radius), min(b, c + 2 * radius)
+    first, last = max(lo + min_size, c - radius), min(hi - min_size, c + radius)
+    if first > last:
+        return None
+    costs = [_piecewise_linear_sse(prefix, lo, s) + _piecewise_linear_sse(prefix, s, hi) for s in range(first, last + 1)]
+    best = int(np.argmin(costs))
+    noise = 0.5 * float(np.mean(np.var(np.diff(x[lo:hi], axis=0), axis=0)))
+    misfit = costs[best] / ((hi - lo) * x.shape[1]) / max(noise, np.finfo(float).tiny)
+    return first + best, misfit
+
+
+def two_line_misfit(signal: Any, change_point: int, radius: int, lo: int = 0, hi: int | None = None) -> float:
+    """How far two lines are from fitting the signal around a change point, in units of its noise.
+
+    The stretch ``[max(lo, c - 2 radius), min(hi, c + 2 radius))`` is split at the ``s``
+    within ``radius`` of ``c`` where one least-squares line per channel on either side fits
+    best (as :func:`refine_boundaries` does); the misfit is their residual variance per
+    value divided by the stretch's noise variance, estimated as half the variance of its
+    first differences (exact for white noise on a slowly varying signal; a jump in the
+    stretch adds to it, so the misfit of a stretch with a jump is below 1). At most about 1 where a
+    jump or kink in a noisy, locally straight signal is all there is; far above 1 where
+    the signal is a smooth motion that lines do not describe, so that tests and moves
+    based on lines say nothing there.
+
+    Parameters
+    ----------
+    signal : array-like of shape (T,) or (T, D)
+        The raw (scaled) signal.
+    change_point : int
+        ``c``, strictly inside ``(lo, hi)``.
+    radius : int
+        Half the stretch is ``2 radius`` steps; the split moves at most ``radius``.
+    lo, hi : int
+        Bounds of the stretch (e.g. the neighbouring change points); default the whole signal.
+
+    Returns
+    -------
+    float
+        ``inf`` when the stretch is too short to split.
+    """
+    x = check_trajectory(signal, "signal")
+    hi = x.shape[0] if hi is None else check_int(hi, "hi", minimum=2, maximum=x.shape[0])
+    lo = check_int(lo, "lo", minimum=0, maximum=hi - 2)
+    c = check_int(change_point, "change_point", minimum=lo + 1, maximum=hi - 1)
+    radius = check_int(radius, "radius", minimum=1)
+    best = _best_line_split(x, _prefix_sums(x), c, lo, hi, radius, 2)
+    return np.inf if best is None else best[1]
 
 
 def prune_boundaries(signal: Any, change_points: Any, radius: int, alpha: float = 0.01) -> np.ndarray:
