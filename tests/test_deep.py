@@ -232,6 +232,8 @@ def test_a_switch_inside_one_smooth_motion_is_not_confirmed_by_lines() -> None:
     switches = np.array([300, 900])
     assert prune_boundaries(wave, switches, radius=40).tolist() == [300, 900]
     assert _confirmed_switches(wave, switches, 40, graph, p).size == 0
+    # several recordings: the switches of the joint clustering stand on the F-test alone
+    assert _confirmed_switches(wave, switches, 40, graph, p, lines_must_fit=False).tolist() == [300, 900]
 
     rng = np.random.default_rng(0)
     jump = np.where(t[:160] < 80, 0.0, 1.0)[:, None] + 0.1 * rng.standard_normal((160, 1))

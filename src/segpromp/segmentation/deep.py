@@ -53,9 +53,12 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
      family-wise level ``alpha``, provided that two lines fit the signal there (their
      :func:`~segpromp.segmentation.spectral.two_line_misfit` over ``w`` steps either side
      is at most 4: within four times the noise variance; on a smooth motion that lines do
-     not describe, every split is "significant"), or the raw-window graph statistic below
-     at that very split of the stretch between the neighbouring switches, above
-     ``cut_threshold`` (a change of shape, frequency or amplitude);
+     not describe, every split is "significant"; with several recordings this check is
+     not made: the switch is between states the joint clustering found recurring across
+     them, and the graph, which sees one recording, would merge their short phases), or
+     the raw-window graph statistic below at that very split of the stretch between the
+     neighbouring switches, above ``cut_threshold`` (a change of shape, frequency or
+     amplitude);
    * *regime changes*: the lag-conditional edge-count scan of
      :mod:`~segpromp.segmentation.cuts` on the k-nearest-neighbour graph of the scaled
      signal's windows of ``w`` steps (queries at the window centres, linked to windows
@@ -600,7 +603,7 @@ class DeepSegmenter(BaseSegmenter):
             step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
             step_labels = merge_short_segments(step_labels, min_duration)
             switches = labels_to_change_points(step_labels)
-            state_cps = _confirmed_switches(rec, switches, window, graph, p)
+            state_cps = _confirmed_switches(rec, switches, window, graph, p, lines_must_fit=len(scaled) == 1)
             cut_cps, _ = graph_cut_change_points(rec, min_size=min_duration, threshold=p["cut_threshold"], **graph)
             cps = _union_change_points(state_cps, cut_cps, tolerance=window)
             step_labels, next_state = _label_segments(step_labels, cps, next_state)
@@ -655,12 +658,12 @@ def _relative_eigengap(eigenvalues: np.ndarray) -> int:
 
 
 def _confirmed_switches(
-    rec: np.ndarray, cps: np.ndarray, window: int, graph: dict[str, int], p: dict[str, Any]
+    rec: np.ndarray, cps: np.ndarray, window: int, graph: dict[str, int], p: dict[str, Any], lines_must_fit: bool = True
 ) -> np.ndarray:
     """The state switches ``cps`` that the data confirm: by the raw signal's F-test (a change of
-    level or slope) where two lines fit the signal around the switch, or by the raw-window
-    graph statistic of the stretch between the neighbouring switches split there (a change of
-    shape, frequency or amplitude)."""
+    level or slope) where two lines fit the signal around the switch (or anywhere, unless
+    ``lines_must_fit``), or by the raw-window graph statistic of the stretch between the
+    neighbouring switches split there (a change of shape, frequency or amplitude)."""
     from .cuts import split_statistic
     from .spectral import prune_boundaries, two_line_misfit
 
@@ -671,7 +674,7 @@ def _confirmed_switches(
     kept = []
     for lo, c, hi in zip(bounds[:-2], bounds[1:-1], bounds[2:]):
         lo, c, hi = int(lo), int(c), int(hi)
-        lines_fit = two_line_misfit(rec, c, radius=max(1, window // 2), lo=lo, hi=hi) <= _LINE_MISFIT
+        lines_fit = not lines_must_fit or two_line_misfit(rec, c, radius=max(1, window // 2), lo=lo, hi=hi) <= _LINE_MISFIT
         if (c in by_level and lines_fit) or split_statistic(rec, split=c, lo=lo, hi=hi, **graph) > p["cut_threshold"]:
             kept.append(c)
     return np.asarray(kept, dtype=np.intp)
