@@ -674,8 +674,11 @@ def _confirmed_switches(
     kept = []
     for lo, c, hi in zip(bounds[:-2], bounds[1:-1], bounds[2:]):
         lo, c, hi = int(lo), int(c), int(hi)
-        lines_fit = not lines_must_fit or two_line_misfit(rec, c, radius=max(1, window // 2), lo=lo, hi=hi) <= _LINE_MISFIT
-        if (c in by_level and lines_fit) or split_statistic(rec, split=c, lo=lo, hi=hi, **graph) > p["cut_threshold"]:
+        if c in by_level and (
+            not lines_must_fit or two_line_misfit(rec, c, radius=max(1, window // 2), lo=lo, hi=hi) <= _LINE_MISFIT
+        ):
+            kept.append(c)
+        elif split_statistic(rec, split=c, lo=lo, hi=hi, **graph) > p["cut_threshold"]:
             kept.append(c)
     return np.asarray(kept, dtype=np.intp)
 
