@@ -261,16 +261,12 @@ def graph_cut_change_points(
     ----------
     signal : array-like of shape (T,) or (T, D)
         The (scaled) recording.
-    window : int
-        Window length ``w`` in steps.
     min_size : int
         Fewest steps either side of a split may keep.
-    step : int
-        Steps between query windows (the candidate splits).
     threshold : float
         Smallest ``z`` of a kept split.
-    n_neighbors, n_points, database_step
-        As for :func:`cut_profile`.
+    window, step, n_neighbors, n_points, database_step
+        As for :func:`cut_profile` (the candidate splits are the query centres).
 
     Returns
     -------
