@@ -46,6 +46,7 @@ def test_csv_with_named_columns(tmp_path) -> None:
         ("x,y\n1,2\n3,\n", "missing value"),
         ("x,y\n1,2\n3,nan\n", "NaN"),
         ("t,x\n0,1\n0,2\n", "strictly increasing"),
+        ("0.5,1\n1,2\n2,3\n", "line 1: .* must be a header row"),
     ],
 )
 def test_malformed_csv_is_refused_with_the_reason(tmp_path, text: str, match: str) -> None:

@@ -143,10 +143,19 @@ def _read_npz(path: Path) -> Trajectory:
     return Trajectory(values, times, [f"y{d}" for d in range(values.shape[1])])
 
 
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def read_table(path: str | Path, min_rows: int = 1) -> tuple[list[str], np.ndarray]:
     """Read a numeric CSV table with a header row; returns the column names and ``(rows, columns)`` values.
 
-    Ragged rows, non-numeric, missing or non-finite cells and files with fewer than
+    Ragged rows, non-numeric, missing or non-finite cells, a numeric first line (no header:
+    reading it as one would silently drop a row of data) and files with fewer than
     ``min_rows`` data rows raise :class:`~segpromp.exceptions.DataFileError` naming the line.
     """
     path = Path(path)
@@ -157,6 +166,11 @@ def read_table(path: str | Path, min_rows: int = 1) -> tuple[list[str], np.ndarr
     if not rows:
         raise DataFileError(f"{str(path)!r} is empty: expected a header row and at least {min_rows} data row(s)")
     header = [cell.strip() for cell in rows[0]]
+    if all(_is_number(cell) for cell in header):
+        raise DataFileError(
+            f"{str(path)!r} line 1: {','.join(header)!r} is numeric, but the first line must be a header row "
+            "naming the columns (e.g. t,x,y); add one"
+        )
     if len(rows) - 1 < min_rows:
         raise DataFileError(f"{str(path)!r} has {len(rows) - 1} data row(s), at least {min_rows} needed")
     data = np.empty((len(rows) - 1, len(header)))
