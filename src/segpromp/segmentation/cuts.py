@@ -123,7 +123,7 @@ class _Graph:
         self.last = np.maximum(self.queries[:, None], ends)
 
     def profile(self) -> dict[str, np.ndarray]:
-        """Crossings, null mean and variance at every query centre as a split (see the module)."""
+        """Crossings, null mean and variance and their ``z`` at every query centre as a split (see the module)."""
         n, splits = float(self.n), self.queries.astype(np.float64)
         crossings = np.zeros(splits.size)
         expected = np.zeros(splits.size)
@@ -138,7 +138,8 @@ class _Graph:
             p = np.where(valid, np.clip(p, 0.0, 1.0), 0.0)
             expected += p.sum(axis=(0, 1))
             variance += (np.sqrt(p * (1.0 - p)).sum(axis=1) ** 2).sum(axis=0)
-        return {"splits": self.queries, "crossings": crossings, "expected": expected, "variance": variance}
+        z = (expected - crossings) / np.sqrt(np.maximum(variance, 1e-12))
+        return {"splits": self.queries, "crossings": crossings, "expected": expected, "variance": variance, "z": z}
 
     def inflation(self, split_row: int) -> float:
         """``ρ``: the integrated autocorrelation time of the query windows about their parts' means."""
@@ -193,16 +194,12 @@ def cut_profile(
         raise ValidationError(
             f"signal of {x.shape[0]} steps is too short for windows of {window} steps and {k} neighbours"
         )
-    out = _Graph(x, 0, x.shape[0], window, step, k, n_points, database_step).profile()
-    out["z"] = (out["expected"] - out["crossings"]) / np.sqrt(np.maximum(out["variance"], 1e-12))
-    return out
+    return _Graph(x, 0, x.shape[0], window, step, k, n_points, database_step).profile()
 
 
 def _best_split(graph: _Graph, allowed: np.ndarray) -> tuple[int, float]:
     """The allowed split (a query centre) with the largest ``z``, and that ``z`` after inflation."""
-    profile = graph.profile()
-    z = (profile["expected"] - profile["crossings"]) / np.sqrt(np.maximum(profile["variance"], 1e-12))
-    z = np.where(allowed, z, -np.inf)
+    z = np.where(allowed, graph.profile()["z"], -np.inf)
     row = int(np.argmax(z))
     return int(graph.queries[row]), float(z[row]) / math.sqrt(graph.inflation(row))
 
