@@ -239,3 +239,39 @@ def test_a_switch_inside_one_smooth_motion_is_not_confirmed_by_lines() -> None:
     jump = np.where(t[:160] < 80, 0.0, 1.0)[:, None] + 0.1 * rng.standard_normal((160, 1))
     assert split_statistic(jump, split=80, **graph) < p["cut_threshold"]
     assert _confirmed_switches(jump, np.array([80]), 40, graph, p).tolist() == [80]
+
+
+def test_an_end_phase_too_short_for_the_graph_is_confirmed_by_the_f_test() -> None:
+    """A smooth final move shorter than two windows: lines do not fit it and the graph cannot
+    test it (it reaches no two windows after the switch), so the F-test decides and keeps it;
+    switches inside the wave stay unconfirmed."""
+    from segpromp.segmentation.cuts import split_statistic
+    from segpromp.segmentation.deep import _confirmed_switches
+    from segpromp.segmentation.spectral import prune_boundaries, two_line_misfit
+
+    p = {"alpha": 0.01, "cut_threshold": 3.0}
+    graph = dict(window=40, step=8, database_step=1)
+    t = np.arange(1200)
+    wave = np.sin(2 * np.pi * t / 600)
+    wave[1140:] += 0.004 * (t[1140:] - 1140) ** 2  # the last 60 steps: a curved move away
+    wave = wave[:, None]
+    switches = np.array([300, 900, 1140])
+    assert prune_boundaries(wave, switches, radius=40).tolist() == [300, 900, 1140]
+    assert two_line_misfit(wave, 1140, radius=20, lo=900) > 4.0
+    assert split_statistic(wave, split=1140, lo=900, **graph) < p["cut_threshold"]
+    assert _confirmed_switches(wave, switches, 40, graph, p).tolist() == [1140]
+
+
+def test_switches_are_tested_top_down_so_spurious_neighbours_do_not_hide_a_change() -> None:
+    """A change of frequency with two spurious switches a window either side: tested between
+    those neighbours, the stretch is too short for the graph; searched top-down, the real
+    switch splits the recording and the others leave parts too short to be kept."""
+    from segpromp.segmentation.deep import _confirmed_switches
+
+    p = {"alpha": 0.01, "cut_threshold": 3.0}
+    graph = dict(window=40, step=4, database_step=1)
+    t = np.arange(1200)
+    noise = 0.1 * np.random.default_rng(0).standard_normal((1200, 1))
+    x = np.where(t < 600, np.sin(2 * np.pi * t / 40), np.sin(2 * np.pi * t / 13))[:, None] + noise
+    assert _confirmed_switches(x, np.array([560, 600, 640]), 40, graph, p).tolist() == [600]
+    assert _confirmed_switches(x, np.array([200, 560, 600, 640, 1000]), 40, graph, p).tolist() == [600]

@@ -56,9 +56,11 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
      not describe, every split is "significant"; with several recordings this check is
      not made: the switch is between states the joint clustering found recurring across
      them, and the graph, which sees one recording, would merge their short phases), or
-     the raw-window graph statistic below at that very split of the stretch between the
-     neighbouring switches, above ``cut_threshold`` (a change of shape, frequency or
-     amplitude);
+     else by the raw-window graph below (a change of shape, frequency or amplitude): its
+     top-down search restricted to these switches keeps those whose statistic exceeds
+     ``cut_threshold``. A phase shorter than two windows at an end of the recording is out
+     of the graph's reach (its windows have no neighbours of their own), so the F-test
+     alone decides there;
    * *regime changes*: the lag-conditional edge-count scan of
      :mod:`~segpromp.segmentation.cuts` on the k-nearest-neighbour graph of the scaled
      signal's windows of ``w`` steps (queries at the window centres, linked to windows
@@ -660,26 +662,39 @@ def _relative_eigengap(eigenvalues: np.ndarray) -> int:
 def _confirmed_switches(
     rec: np.ndarray, cps: np.ndarray, window: int, graph: dict[str, int], p: dict[str, Any], lines_must_fit: bool = True
 ) -> np.ndarray:
-    """The state switches ``cps`` that the data confirm: by the raw signal's F-test (a change of
-    level or slope) where two lines fit the signal around the switch (or anywhere, unless
-    ``lines_must_fit``), or by the raw-window graph statistic of the stretch between the
-    neighbouring switches split there (a change of shape, frequency or amplitude)."""
-    from .cuts import split_statistic
+    """The state switches ``cps`` that the data confirm.
+
+    A switch is confirmed by the raw signal's F-test (a change of level or slope) where two
+    lines fit the signal around it (or anywhere, unless ``lines_must_fit``). The others are
+    tested on the raw-window graph (a change of shape, frequency or amplitude) by its
+    top-down search, restricted to them: the switch that best splits the recording is kept
+    if its statistic exceeds ``cut_threshold``, and each part is searched again. A phase
+    shorter than two windows at an end of the recording stays out of the graph's reach
+    (:func:`~segpromp.segmentation.cuts.graph_cut_change_points`): there the F-test alone
+    decides.
+    """
+    from .cuts import graph_cut_change_points
     from .spectral import prune_boundaries, two_line_misfit
 
     if cps.size == 0:
         return cps
     by_level = set(prune_boundaries(rec, cps, radius=window, alpha=p["alpha"]).tolist())
-    bounds = np.concatenate([[0], cps, [rec.shape[0]]]).astype(np.intp)
-    kept = []
+    n = rec.shape[0]
+    bounds = np.concatenate([[0], cps, [n]]).astype(np.intp)
+    kept, tested = [], []
     for lo, c, hi in zip(bounds[:-2], bounds[1:-1], bounds[2:]):
         lo, c, hi = int(lo), int(c), int(hi)
         if c in by_level and (
-            not lines_must_fit or two_line_misfit(rec, c, radius=max(1, window // 2), lo=lo, hi=hi) <= _LINE_MISFIT
+            not lines_must_fit
+            or min(c, n - c) < 2 * window  # an end phase the graph cannot test
+            or two_line_misfit(rec, c, radius=max(1, window // 2), lo=lo, hi=hi) <= _LINE_MISFIT
         ):
             kept.append(c)
-        elif split_statistic(rec, split=c, lo=lo, hi=hi, **graph) > p["cut_threshold"]:
-            kept.append(c)
+        else:
+            tested.append(c)
+    if tested:
+        cut, _ = graph_cut_change_points(rec, min_size=1, threshold=p["cut_threshold"], candidates=tested, **graph)
+        return _union_change_points(np.asarray(kept, dtype=np.intp), cut, tolerance=window)
     return np.asarray(kept, dtype=np.intp)
 
 
