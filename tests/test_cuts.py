@@ -173,23 +173,6 @@ def test_threshold_and_minimum_size() -> None:
     assert np.all((cps >= 280) & (cps <= 320))  # both parts keep min_size steps
 
 
-def test_candidates_restrict_the_search_to_the_proposed_splits() -> None:
-    """Only proposed splits are tested, each at its nearest query centre, and returned as given."""
-    t = np.arange(600)
-    phase = np.cumsum(2 * np.pi * np.where(t < 350, 1 / 12, 1 / 7))
-    x = np.sin(phase)[:, None] + 0.3 * np.random.default_rng(5).standard_normal((600, 1))
-    free, z_free = graph_cut_change_points(x, window=12, min_size=50, step=3)
-    cps, z = graph_cut_change_points(x, window=12, min_size=50, step=3, candidates=[120, 352, 500])
-    assert cps.tolist() == [352]
-    assert z[0] == pytest.approx(split_statistic(x, window=12, split=352, step=3))
-    assert z[0] <= z_free.max() + 1e-9  # no better than the free search's best split
-    # proposals inside one regime, or leaving a part shorter than min_size, are not kept
-    assert graph_cut_change_points(x, window=12, min_size=50, step=3, candidates=[120, 500])[0].size == 0
-    assert graph_cut_change_points(x, window=12, min_size=300, step=3, candidates=[352])[0].size == 0
-    with pytest.raises(ValidationError, match="candidates"):
-        graph_cut_change_points(x, window=12, min_size=50, candidates=[0, 352])
-
-
 def test_long_signals_are_linked_to_a_thinned_database() -> None:
     t = np.arange(4000)
     phase = np.cumsum(2 * np.pi * np.where(t < 2500, 1 / 30, 1 / 17))

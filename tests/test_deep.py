@@ -262,16 +262,24 @@ def test_an_end_phase_too_short_for_the_graph_is_confirmed_by_the_f_test() -> No
     assert _confirmed_switches(wave, switches, 40, graph, p).tolist() == [1140]
 
 
-def test_switches_are_tested_top_down_so_spurious_neighbours_do_not_hide_a_change() -> None:
-    """A change of frequency with two spurious switches a window either side: tested between
-    those neighbours, the stretch is too short for the graph; searched top-down, the real
-    switch splits the recording and the others leave parts too short to be kept."""
+def test_switches_are_tested_by_backward_elimination() -> None:
+    """Spurious switches more than a window from a change of frequency are dropped and the
+    change is then tested on the longer stretch; between recurring states (A B A B ...)
+    every switch is tested against its two neighbouring phases only, and all stand."""
     from segpromp.segmentation.deep import _confirmed_switches
 
     p = {"alpha": 0.01, "cut_threshold": 3.0}
     graph = dict(window=40, step=4, database_step=1)
+    rng = np.random.default_rng(0)
     t = np.arange(1200)
-    noise = 0.1 * np.random.default_rng(0).standard_normal((1200, 1))
-    x = np.where(t < 600, np.sin(2 * np.pi * t / 40), np.sin(2 * np.pi * t / 13))[:, None] + noise
-    assert _confirmed_switches(x, np.array([560, 600, 640]), 40, graph, p).tolist() == [600]
-    assert _confirmed_switches(x, np.array([200, 560, 600, 640, 1000]), 40, graph, p).tolist() == [600]
+    x = np.where(t < 600, np.sin(2 * np.pi * t / 40), np.sin(2 * np.pi * t / 13))[:, None]
+    x = x + 0.1 * rng.standard_normal((1200, 1))
+    assert _confirmed_switches(x, np.array([540, 600, 660]), 40, graph, p).tolist() == [600]
+    assert _confirmed_switches(x, np.array([200, 540, 600, 660, 1000]), 40, graph, p).tolist() == [600]
+
+    t = np.arange(1800)
+    period = np.where((t // 300) % 2 == 0, 40, 13)
+    x = np.sin(2 * np.pi * np.cumsum(1 / period))[:, None] + 0.1 * rng.standard_normal((1800, 1))
+    switches = [300, 600, 900, 1200, 1500]
+    assert _confirmed_switches(x, np.array(switches), 40, graph, p).tolist() == switches
+    assert _confirmed_switches(x, np.array([300, 450, 600, 900, 1200, 1500]), 40, graph, p).tolist() == switches

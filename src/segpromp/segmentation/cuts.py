@@ -251,7 +251,6 @@ def graph_cut_change_points(
     n_neighbors: int = 10,
     n_points: int = 24,
     database_step: int = 1,
-    candidates: Any = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Top-down change points where the window graph is cut significantly (see the module).
 
@@ -265,9 +264,6 @@ def graph_cut_change_points(
         Smallest ``z`` of a kept split.
     window, step, n_neighbors, n_points, database_step
         As for :func:`cut_profile` (the candidate splits are the query centres).
-    candidates : array-like of int, optional
-        Splits proposed otherwise (e.g. by a clustering), to be tested instead of every
-        query centre: each is scored at its nearest query centre and returned as given.
 
     Returns
     -------
@@ -281,10 +277,6 @@ def graph_cut_change_points(
     threshold = check_real(threshold, "threshold")
     window, step, k, n_points, database_step = _check_graph_params(window, step, n_neighbors, n_points, database_step)
     n_steps = x.shape[0]
-    if candidates is not None:
-        candidates = np.unique(check_finite_array(candidates, "candidates").astype(np.intp).ravel())
-        if candidates.size and (candidates[0] <= 0 or candidates[-1] >= n_steps):
-            raise ValidationError(f"candidates must lie strictly inside (0, {n_steps})")
     # a part shorter than two windows has no windows apart from each other, so no edges of its own
     part = max(min_size, 2 * window)
 
@@ -296,17 +288,9 @@ def graph_cut_change_points(
             continue
         graph = _Graph(x, lo, hi, window, step, k, n_points, database_step)
         allowed = (graph.queries >= part) & (graph.queries <= hi - lo - part)
-        if candidates is not None:
-            inside = candidates[(candidates >= lo + part) & (candidates <= hi - part)] - lo
-            rows = np.abs(graph.queries[:, None] - inside[None, :]).argmin(axis=0)
-            proposed = np.zeros_like(allowed)
-            proposed[rows] = True
-            allowed &= proposed
         if not allowed.any():
             continue
         split, z = _best_split(graph, allowed)
-        if candidates is not None:  # the candidate the chosen query centre stands for
-            split = int(inside[np.abs(inside - split).argmin()])
         if z > threshold:
             found.append((lo + split, z))
             stack += [(lo, lo + split), (lo + split, hi)]

@@ -56,11 +56,13 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
      not describe, every split is "significant"; with several recordings this check is
      not made: the switch is between states the joint clustering found recurring across
      them, and the graph, which sees one recording, would merge their short phases), or
-     else by the raw-window graph below (a change of shape, frequency or amplitude): its
-     top-down search restricted to these switches keeps those whose statistic exceeds
-     ``cut_threshold``. A phase shorter than two windows at an end of the recording is out
-     of the graph's reach (its windows have no neighbours of their own), so the F-test
-     alone decides there;
+     else by the raw-window graph statistic below of the stretch between the neighbouring
+     switches split there, above ``cut_threshold`` (a change of shape, frequency or
+     amplitude), by backward elimination: the weakest switch goes first and its
+     neighbours are tested again on the longer stretch. The stretch reaches two windows
+     either side; a phase shorter than that at an end of the recording is out of the
+     graph's reach (its windows have no neighbours of their own), so the F-test alone
+     decides there;
    * *regime changes*: the lag-conditional edge-count scan of
      :mod:`~segpromp.segmentation.cuts` on the k-nearest-neighbour graph of the scaled
      signal's windows of ``w`` steps (queries at the window centres, linked to windows
@@ -666,36 +668,48 @@ def _confirmed_switches(
 
     A switch is confirmed by the raw signal's F-test (a change of level or slope) where two
     lines fit the signal around it (or anywhere, unless ``lines_must_fit``). The others are
-    tested on the raw-window graph (a change of shape, frequency or amplitude) by its
-    top-down search, restricted to them: the switch that best splits the recording is kept
-    if its statistic exceeds ``cut_threshold``, and each part is searched again. A phase
-    shorter than two windows at an end of the recording stays out of the graph's reach
-    (:func:`~segpromp.segmentation.cuts.graph_cut_change_points`): there the F-test alone
-    decides.
+    tested on the raw-window graph (a change of shape, frequency or amplitude) by backward
+    elimination: a switch ``c`` between the remaining switches ``a`` and ``b`` scores the
+    graph statistic of ``[a, b)`` split at ``c``, and the lowest-scoring switch is dropped
+    while its score is at most ``cut_threshold``; its neighbours are then scored again on
+    the longer stretch. Each stretch holds only the switch's two neighbouring phases, so
+    states that recur along the recording are compared pairwise. The graph needs two
+    windows either side, so the stretch reaches past ``a`` and ``b`` where they are closer;
+    only a phase shorter than that at an end of the recording stays out of its reach
+    (its windows have no neighbours of their own), and there the F-test alone decides.
     """
-    from .cuts import graph_cut_change_points
+    from .cuts import split_statistic
     from .spectral import prune_boundaries, two_line_misfit
 
     if cps.size == 0:
         return cps
     by_level = set(prune_boundaries(rec, cps, radius=window, alpha=p["alpha"]).tolist())
     n = rec.shape[0]
-    bounds = np.concatenate([[0], cps, [n]]).astype(np.intp)
-    kept, tested = [], []
-    for lo, c, hi in zip(bounds[:-2], bounds[1:-1], bounds[2:]):
-        lo, c, hi = int(lo), int(c), int(hi)
-        if c in by_level and (
-            not lines_must_fit
-            or min(c, n - c) < 2 * window  # an end phase the graph cannot test
-            or two_line_misfit(rec, c, radius=max(1, window // 2), lo=lo, hi=hi) <= _LINE_MISFIT
-        ):
-            kept.append(c)
-        else:
-            tested.append(c)
-    if tested:
-        cut, _ = graph_cut_change_points(rec, min_size=1, threshold=p["cut_threshold"], candidates=tested, **graph)
-        return _union_change_points(np.asarray(kept, dtype=np.intp), cut, tolerance=window)
-    return np.asarray(kept, dtype=np.intp)
+    bounds = [0, *(int(c) for c in cps), n]
+    fixed = {
+        c
+        for lo, c, hi in zip(bounds[:-2], bounds[1:-1], bounds[2:])
+        if c in by_level
+        and (not lines_must_fit or two_line_misfit(rec, c, radius=max(1, window // 2), lo=lo, hi=hi) <= _LINE_MISFIT)
+    }
+
+    def score(lo: int, c: int, hi: int) -> float:
+        if c in fixed:
+            return np.inf
+        lo, hi = max(0, min(lo, c - 2 * window)), min(n, max(hi, c + 2 * window))
+        if min(c - lo, hi - c) < 2 * window:  # an end phase the graph cannot test
+            return np.inf if c in by_level else -np.inf
+        return split_statistic(rec, split=c, lo=lo, hi=hi, **graph)
+
+    scores: dict[tuple[int, int, int], float] = {}
+    while len(bounds) > 2:
+        triples = list(zip(bounds[:-2], bounds[1:-1], bounds[2:]))
+        current = [scores[t] if t in scores else scores.setdefault(t, score(*t)) for t in triples]
+        weakest = int(np.argmin(current))
+        if current[weakest] > p["cut_threshold"]:
+            break
+        del bounds[weakest + 1]
+    return np.asarray(bounds[1:-1], dtype=np.intp)
 
 
 def _union_change_points(preferred: np.ndarray, others: np.ndarray, tolerance: int) -> np.ndarray:
