@@ -704,7 +704,10 @@ def _confirmed_switches(
     scores: dict[tuple[int, int, int], float] = {}
     while len(bounds) > 2:
         triples = list(zip(bounds[:-2], bounds[1:-1], bounds[2:]))
-        current = [scores[t] if t in scores else scores.setdefault(t, score(*t)) for t in triples]
+        for triple in triples:
+            if triple not in scores:
+                scores[triple] = score(*triple)
+        current = [scores[triple] for triple in triples]
         weakest = int(np.argmin(current))
         if current[weakest] > p["cut_threshold"]:
             break
