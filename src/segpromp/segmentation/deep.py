@@ -696,9 +696,9 @@ def _confirmed_switches(
     def score(lo: int, c: int, hi: int) -> float:
         if c in fixed:
             return np.inf
-        lo, hi = max(0, min(lo, c - 2 * window)), min(n, max(hi, c + 2 * window))
-        if min(c - lo, hi - c) < 2 * window:  # an end phase the graph cannot test
+        if min(c, n - c) < 2 * window:  # an end phase the graph cannot test
             return np.inf if c in by_level else -np.inf
+        lo, hi = min(lo, c - 2 * window), max(hi, c + 2 * window)
         return split_statistic(rec, split=c, lo=lo, hi=hi, **graph)
 
     scores: dict[tuple[int, int, int], float] = {}
