@@ -85,6 +85,20 @@ def test_raw_features_one_row_per_window_and_amplitude_phase_invariant() -> None
     assert amplitude[10:40].mean() > 2.0 * amplitude[60:90].mean()
 
 
+def test_raw_amplitude_has_no_spike_at_a_jump() -> None:
+    # the paper's obstacle: a slow sine scaled by 0.3 over 100 steps jumps at both ends; the
+    # local slope of every window straddling a jump is huge, the amplitude must not follow it
+    t = np.arange(1000)
+    x = np.sin(2 * np.pi * t / 500) + 0.02 * np.random.RandomState(0).standard_normal(1000)
+    x[400:500] *= 0.3
+    (f,) = _raw_features([x[:, None]], 10)
+    amplitude = f[:, 0]
+    plateau = np.median(np.r_[amplitude[5:35], amplitude[55:95]])
+    assert plateau == pytest.approx(1.0, abs=0.1)
+    assert amplitude[35:56].max() < 1.2 * plateau  # around the jumps; a mean over the windows peaks at about 3
+    assert np.median(amplitude[42:48]) == pytest.approx(0.3, abs=0.05)
+
+
 def test_contract_invariants() -> None:
     x = two_state()
     seg = DeepSegmenter(random_state=0, **FAST).fit(x)

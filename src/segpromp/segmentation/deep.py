@@ -29,11 +29,12 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    The RNN is trained on random sub-sequences and run on overlapping chunks in one batch.
 4. **Spectral clustering** of the hidden states (averaged over one window, which
    removes the within-period oscillation of periodic motion) joined with raw-signal
-   descriptors at the same centres (the phase-invariant quadrature amplitude and the
-   local level, slope and spread over ``2 s`` steps, see :func:`_raw_features`): they
-   keep apart adjacent phases that differ only in amplitude, which the learned states
-   may blur. Each of the two blocks is z-scored per column and scaled to a total
-   variance of 1, so both weigh the same whatever their sizes. They are clustered
+   descriptors at the same centres (the phase-invariant quadrature amplitude, its jump
+   spikes removed by a running median, and the local level, slope and spread over ``2 s``
+   steps, see :func:`_raw_features`): they keep apart adjacent phases that differ only
+   in amplitude, which the learned states may blur. Each of the two blocks is z-scored
+   per column and scaled to a total variance of 1, so both weigh the same whatever
+   their sizes. They are clustered
    with the eq. (2) machinery of :func:`~segpromp.segmentation.spectral.spectral_state_labels`: Gaussian
    affinity on a sparse kNN graph of at most 800 states evenly spaced in time (the
    others take the state of their nearest one), σ by its heuristic (median kNN distance). Unless
@@ -631,13 +632,13 @@ def _raw_features(scaled: list[np.ndarray], stride: int) -> list[np.ndarray]:
 
     With ``w0 = max(2, stride)``: the phase-invariant amplitude of
     :func:`~segpromp.segmentation.spectral.quadrature_amplitude` (local level and slope over
-    ``w0``, its frequency pooled over the recordings) averaged over ``2 w0`` steps, and
-    :func:`~segpromp.segmentation.spectral.window_features` (level, slope, spread about the
-    trend) over ``2 w0`` steps.
+    ``w0``, its frequency pooled over the recordings), running-median filtered over
+    ``4 w0 + 1`` steps, and :func:`~segpromp.segmentation.spectral.window_features` (level,
+    slope, spread about the trend) over ``2 w0`` steps. A jump puts a spike into the local
+    slope of every window that straddles it, ``w0`` steps wide; a mean would smear the
+    spike into a short false phase, the median of a filter four times as long removes it.
     """
-    from scipy.ndimage import uniform_filter1d
-
-    from .spectral import quadrature_amplitude, window_features
+    from .spectral import _running_median, quadrature_amplitude, window_features
 
     w0 = max(2, stride)
     d = scaled[0].shape[1]
@@ -646,7 +647,7 @@ def _raw_features(scaled: list[np.ndarray], stride: int) -> list[np.ndarray]:
     out = []
     for x, a in zip(scaled, np.split(amplitude, np.cumsum([x.shape[0] for x in scaled])[:-1])):
         per_step = np.concatenate(
-            [uniform_filter1d(a, size=2 * w0, axis=0, mode="nearest"), window_features(x, [2 * w0])], axis=1
+            [_running_median(a, 4 * w0 + 1), window_features(x, [2 * w0])], axis=1
         )
         out.append(per_step[::stride])
     return out
