@@ -140,6 +140,24 @@ def test_separable_two_states_found_within_a_few_samples() -> None:
     assert seg.n_states_ == 2
 
 
+def test_jumps_of_a_piecewise_smooth_recording_are_the_change_points() -> None:
+    """The paper's trajectory is a noisy sine cut by jumps: the jump scan's model fits it and its
+    jumps are the change points, unrefined; the two-state signal's oscillation fails the check."""
+    from segpromp.datasets import paper_trajectory
+    from segpromp.segmentation.jumps import jump_scan
+    from segpromp.segmentation.metrics import covering
+
+    _, y, truth = paper_trajectory(random_state=8)
+    seg = DeepSegmenter(random_state=0, epochs=4, latent_dim=4, hidden_dim=8, max_train_windows=256, verbose=False)
+    seg.fit(y)
+    assert seg.window_ == 50 and seg.jump_scan_.model_fits
+    np.testing.assert_array_equal(seg.change_points_, jump_scan(y[:, None] / y.std(), radius=25, min_size=50).change_points)
+    assert covering(truth.change_points, seg.change_points_, y.size) > 0.85
+    assert np.unique(seg.labels_[truth.change_points[0] + 5 : truth.change_points[1] - 5]).size == 1
+    two = DeepSegmenter(random_state=0, **FAST).fit(two_state(change=230))
+    assert not two.jump_scan_.model_fits
+
+
 def test_labels_consistent_across_two_recordings() -> None:
     a, b = two_state(seed=1), two_state(seed=2, change=150, flip=True)
     seg = DeepSegmenter(random_state=0, **FAST).fit([a, b])

@@ -5,6 +5,8 @@
 * :class:`DeepSegmenter` — autoencoder + RNN + spectral clustering (needs ``segpromp[deep]``);
 * :mod:`~segpromp.segmentation.cuts` — change points where the nearest-neighbour graph of
   a recording's windows is cut significantly (an edge-count scan, top-down);
+* :mod:`~segpromp.segmentation.jumps` — jumps of a piecewise-smooth noisy signal (a local
+  likelihood-ratio scan) and a check that the signal follows that model;
 * :mod:`~segpromp.segmentation.metrics` — covering, F1 and adjusted Rand scores.
 
 ``DeepSegmenter`` is loaded on first use, so ``import segpromp.segmentation`` works
@@ -16,12 +18,12 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from . import cuts, metrics
+from . import cuts, jumps, metrics
 from .base import BaseSegmenter
 from .peaks import PeakKMeansSegmenter
 from .spectral import SpectralSegmenter
 
-__all__ = ["BaseSegmenter", "PeakKMeansSegmenter", "SpectralSegmenter", "DeepSegmenter", "cuts", "metrics"]
+__all__ = ["BaseSegmenter", "PeakKMeansSegmenter", "SpectralSegmenter", "DeepSegmenter", "cuts", "jumps", "metrics"]
 
 
 def __getattr__(name: str) -> Any:

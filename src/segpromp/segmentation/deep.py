@@ -46,6 +46,17 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    together, so labels agree across recordings.
 5. **Change points** come from two complementary tests, per recording:
 
+   * *jumps*, where the recording is piecewise smooth and noisy: the likelihood-ratio
+     scan of :func:`~segpromp.segmentation.jumps.jump_scan` (one quadratic and one noise
+     variance per channel against two, over ``w / 2`` steps either side, at family-wise
+     level ``alpha``) is run first, and when its model fits the recording
+     (:attr:`~segpromp.segmentation.jumps.JumpScan.model_fits`: between the jumps found
+     the statistic follows its null, and at most a quarter of the recording lies in
+     segments shorter than ``min_duration``: the jumps are occasional) its jumps replace
+     the state switches below and are not refined: the scan's maximum already places
+     them, and no test of the state switches is as powerful there. A smooth motion whose
+     curvature changes within ``w`` steps (the grating demonstrations, for one) or a
+     periodic texture fails the check, and the state switches are used;
    * *state switches*: runs shorter than ``min_duration`` (default: ``w`` or 5 % of
      ``T_min``, whichever is larger) are merged into a neighbour, and a remaining switch
      is kept when the data confirm it: the raw signal's F-test of
@@ -71,8 +82,8 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
      ``cut_threshold`` (:func:`~segpromp.segmentation.cuts.graph_cut_change_points`). It
      finds changes of shape that the state clustering merges.
 
-   The union (a regime change within ``w`` steps of a state switch is the same change)
-   is labelled segment by segment: each takes its most frequent state that differs from
+   The union (a regime change within ``w`` steps of a jump or a state switch is the same
+   change) is labelled segment by segment: each takes its most frequent state that differs from
    the previous segment's; a segment the graph cut separates from a run of one state
    becomes a state of its own when one recording is segmented and ``n_states`` is not
    given. With several recordings a state is what the joint clustering finds recurring,
@@ -83,6 +94,7 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    (:func:`~segpromp.segmentation.spectral.refine_boundaries`), again only where two
    lines fit (misfit at most 4): lines locate a jump, not the switch between two smooth
    motions. Slivers shorter than ``min_duration / 2`` that the refinement leaves are merged.
+   The jumps of a recording whose jump model fits are not refined.
 
 Memory is ``O(T·k)``: no ``T x T`` matrix is built anywhere (the raw-window graph links at
 most 2000 query windows to at most 20 000 windows, thinned evenly on long recordings).
@@ -274,9 +286,11 @@ class DeepSegmenter(BaseSegmenter):
     min_duration : int, optional
         Shortest segment in steps; when None, the larger of the window and 5 % of the
         shortest recording (a prior: a phase is not shorter than a twentieth of the
-        recording; set it for recordings with many short phases).
+        recording; set it for recordings with many short phases). It does not apply to
+        the jumps of a recording whose jump model fits: they are at least ``w / 2`` apart.
     alpha : float
-        Family-wise level of the F-test that confirms a state switch on the raw signal.
+        Family-wise level of the F-test that confirms a state switch on the raw signal,
+        and of the jump scan.
     cut_threshold : float
         Smallest ``z`` of a regime change in the raw-window graph (the scan statistic's
         z-score under its lag-conditional null, after variance inflation), and of a state
@@ -306,6 +320,10 @@ class DeepSegmenter(BaseSegmenter):
         ``(n_windows, 2·hidden_dim)`` GRU states ``[h→_t, h←_t]`` at the same centres.
     loss_history_ : dict
         Per-epoch training losses: ``"reconstruction"``, ``"manifold"`` and ``"rnn"``.
+    jump_scan_ : JumpScan or None, or list of them
+        The jump scan of each recording (:func:`~segpromp.segmentation.jumps.jump_scan`;
+        None for a recording shorter than one window); where its ``model_fits``, its jumps
+        are the change points in place of the state switches.
     """
 
     def __init__(
@@ -573,6 +591,7 @@ class DeepSegmenter(BaseSegmenter):
         from scipy.ndimage import uniform_filter1d
 
         from .cuts import graph_cut_change_points
+        from .jumps import jump_scan
         from .spectral import refine_boundaries, spectral_state_labels
 
         # average the states over one window: removes the within-period oscillation
@@ -593,7 +612,7 @@ class DeepSegmenter(BaseSegmenter):
             min_duration = p["min_duration"]
         else:  # a phase lasts at least one window and 5 % of the shortest recording
             min_duration = max(window, min(h.shape[0] * stride for h in hidden) // 20)
-        labels = []
+        labels, scans = [], []
         # a regime the clustering merged becomes a new state only in a single recording: with
         # several, a state is what the joint clustering finds recurring (and n_states is kept)
         single = len(scaled) == 1 and p["n_states"] is None
@@ -607,17 +626,26 @@ class DeepSegmenter(BaseSegmenter):
             # each step takes the label of its nearest window centre
             step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
             step_labels = merge_short_segments(step_labels, min_duration)
-            switches = labels_to_change_points(step_labels)
-            state_cps = _confirmed_switches(rec, switches, window, graph, p, lines_must_fit=len(scaled) == 1)
+            radius = max(4, window // 2)
+            long_enough = 2 * radius <= n
+            jumps = jump_scan(rec, radius=radius, alpha=p["alpha"], min_size=min_duration) if long_enough else None
+            scans.append(jumps)
+            by_jumps = jumps is not None and jumps.model_fits
+            if by_jumps:  # piecewise smooth with occasional jumps: the likelihood-ratio scan places them
+                state_cps = jumps.change_points
+            else:
+                switches = labels_to_change_points(step_labels)
+                state_cps = _confirmed_switches(rec, switches, window, graph, p, lines_must_fit=len(scaled) == 1)
             cut_cps, _ = graph_cut_change_points(rec, min_size=min_duration, threshold=p["cut_threshold"], **graph)
             cps = _union_change_points(state_cps, cut_cps, tolerance=window)
             step_labels, next_state = _label_segments(step_labels, cps, next_state)
             cps = labels_to_change_points(step_labels)  # less any dropped regime change
-            if self.refine and cps.size:
+            if self.refine and cps.size and not by_jumps:  # the scan already placed its jumps
                 refined = refine_boundaries(rec, cps, radius=max(1, window // 2), max_misfit=_LINE_MISFIT)
                 # refinement moves a boundary by at most w / 2: only slivers it leaves are merged
                 step_labels = merge_short_segments(_relabel_at(step_labels, cps, refined), max(1, min_duration // 2))
             labels.append(step_labels)
+        self.jump_scan_ = scans[0] if len(scans) == 1 else scans
         return labels
 
 
