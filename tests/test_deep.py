@@ -271,6 +271,8 @@ def test_a_switch_inside_one_smooth_motion_is_not_confirmed_by_lines() -> None:
     jump = np.where(t[:160] < 80, 0.0, 1.0)[:, None] + 0.1 * rng.standard_normal((160, 1))
     assert split_statistic(jump, split=80, **graph) < p["cut_threshold"]
     assert _confirmed_switches(jump, np.array([80]), 40, graph, p).tolist() == [80]
+    # where the jump scan has taken the F-test's place, only the graph confirms
+    assert _confirmed_switches(jump, np.array([80]), 40, graph, p, level_test=False).size == 0
 
 
 def test_an_end_phase_too_short_for_the_graph_is_confirmed_by_the_f_test() -> None:

@@ -44,7 +44,7 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    drifting phase into several states (it never chooses a single state: a recording
    with one phase relies on the minimum duration below). All recordings are clustered
    together, so labels agree across recordings.
-5. **Change points** come from two complementary tests, per recording:
+5. **Change points** come from three complementary tests, per recording:
 
    * *jumps*, where the recording is piecewise smooth and noisy: the likelihood-ratio
      scan of :func:`~segpromp.segmentation.jumps.jump_scan` (one quadratic and one noise
@@ -52,11 +52,13 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
      level ``alpha``) is run first, and when its model fits the recording
      (:attr:`~segpromp.segmentation.jumps.JumpScan.model_fits`: between the jumps found
      the statistic follows its null, and at most a quarter of the recording lies in
-     segments shorter than ``min_duration``: the jumps are occasional) its jumps replace
-     the state switches below and are not refined: the scan's maximum already places
-     them, and no test of the state switches is as powerful there. A smooth motion whose
-     curvature changes within ``w`` steps (the grating demonstrations, for one) or a
-     periodic texture fails the check, and the state switches are used;
+     segments shorter than ``min_duration``: the jumps are occasional) its jumps are
+     change points and are not refined: the scan's maximum already places
+     them, and no test of the state switches is as powerful there (the F-test of lines
+     below is not made: on a curve it calls every split significant); the switches that
+     the graph confirms are kept besides. A smooth motion whose curvature changes within
+     ``w`` steps (the grating demonstrations, for one) or a periodic texture fails the
+     check, and the state switches are confirmed as below;
    * *state switches*: runs shorter than ``min_duration`` (default: ``w`` or 5 % of
      ``T_min``, whichever is larger) are merged into a neighbour, and a remaining switch
      is kept when the data confirm it: the raw signal's F-test of
@@ -94,7 +96,8 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    (:func:`~segpromp.segmentation.spectral.refine_boundaries`), again only where two
    lines fit (misfit at most 4): lines locate a jump, not the switch between two smooth
    motions. Slivers shorter than ``min_duration / 2`` that the refinement leaves are merged.
-   The jumps of a recording whose jump model fits are not refined.
+   In a recording whose jump model fits nothing is refined (lines fit near any step of
+   such a recording, and draw boundaries away from the jumps the scan placed).
 
 Memory is ``O(T·k)``: no ``T x T`` matrix is built anywhere (the raw-window graph links at
 most 2000 query windows to at most 20 000 windows, thinned evenly on long recordings).
@@ -631,10 +634,11 @@ class DeepSegmenter(BaseSegmenter):
             jumps = jump_scan(rec, radius=radius, alpha=p["alpha"], min_size=min_duration) if long_enough else None
             scans.append(jumps)
             by_jumps = jumps is not None and jumps.model_fits
-            if by_jumps:  # piecewise smooth with occasional jumps: the likelihood-ratio scan places them
-                state_cps = jumps.change_points
+            switches = labels_to_change_points(step_labels)
+            if by_jumps:  # piecewise smooth with occasional jumps: the scan replaces the F-test
+                by_graph = _confirmed_switches(rec, switches, window, graph, p, level_test=False)
+                state_cps = _union_change_points(jumps.change_points, by_graph, tolerance=window)
             else:
-                switches = labels_to_change_points(step_labels)
                 state_cps = _confirmed_switches(rec, switches, window, graph, p, lines_must_fit=len(scaled) == 1)
             cut_cps, _ = graph_cut_change_points(rec, min_size=min_duration, threshold=p["cut_threshold"], **graph)
             cps = _union_change_points(state_cps, cut_cps, tolerance=window)
@@ -691,7 +695,13 @@ def _relative_eigengap(eigenvalues: np.ndarray) -> int:
 
 
 def _confirmed_switches(
-    rec: np.ndarray, cps: np.ndarray, window: int, graph: dict[str, int], p: dict[str, Any], lines_must_fit: bool = True
+    rec: np.ndarray,
+    cps: np.ndarray,
+    window: int,
+    graph: dict[str, int],
+    p: dict[str, Any],
+    lines_must_fit: bool = True,
+    level_test: bool = True,
 ) -> np.ndarray:
     """The state switches ``cps`` that the data confirm.
 
@@ -706,13 +716,15 @@ def _confirmed_switches(
     windows either side, so the stretch reaches past ``a`` and ``b`` where they are closer;
     only a phase shorter than that at an end of the recording stays out of its reach
     (its windows have no neighbours of their own), and there the F-test alone decides.
+    Without ``level_test`` the F-test is not made (the jump scan has taken its place) and
+    only the graph confirms.
     """
     from .cuts import split_statistic
     from .spectral import prune_boundaries, two_line_misfit
 
     if cps.size == 0:
         return cps
-    by_level = set(prune_boundaries(rec, cps, radius=window, alpha=p["alpha"]).tolist())
+    by_level = set(prune_boundaries(rec, cps, radius=window, alpha=p["alpha"]).tolist()) if level_test else set()
     n = rec.shape[0]
     bounds = [0, *(int(c) for c in cps), n]
     fixed = {
