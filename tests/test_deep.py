@@ -156,6 +156,13 @@ def test_jumps_of_a_piecewise_smooth_recording_are_the_change_points() -> None:
     assert np.unique(seg.labels_[truth.change_points[0] + 5 : truth.change_points[1] - 5]).size == 1
     two = DeepSegmenter(random_state=0, **FAST).fit(two_state(change=230))
     assert not two.jump_scan_.model_fits
+    # segmented with another recording, the jumps stay change points (a segment between
+    # jumps becomes a state of its own where no recurring state differs from its neighbour's)
+    _, other, _ = paper_trajectory(random_state=3)
+    joint = DeepSegmenter(random_state=0, epochs=4, latent_dim=4, hidden_dim=8, max_train_windows=256, verbose=False)
+    joint.fit([y, other])
+    assert all(scan.model_fits for scan in joint.jump_scan_)
+    np.testing.assert_array_equal(joint.change_points_[0], seg.change_points_)
 
 
 def test_labels_consistent_across_two_recordings() -> None:

@@ -89,7 +89,9 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    the previous segment's; a segment the graph cut separates from a run of one state
    becomes a state of its own when one recording is segmented and ``n_states`` is not
    given. With several recordings a state is what the joint clustering finds recurring,
-   so such a regime change is dropped and labels agree across recordings. The change
+   so such a regime change is dropped and labels agree across recordings; only in a
+   recording whose jump model fits does a segment between jumps become a state of its own
+   (a jump is evidence enough). The change
    points are then refined within ``w / 2`` steps (a window-centred descriptor changes
    over the ``w`` steps around a change, so the change lies within half a window of where
    the labels switch) on the scaled signal
@@ -264,8 +266,9 @@ class DeepSegmenter(BaseSegmenter):
     ----------
     n_states : int, optional
         Number of states; chosen by the eigengap when None. When given, no other state is
-        created: a regime change that the graph cut finds inside one state is dropped (as
-        it is whenever several recordings are segmented together).
+        created: a change point inside one state is dropped (as a regime change that the
+        graph cut finds is whenever several recordings are segmented together, unless
+        the recording's jump model fits).
     window : int, optional
         Window length in steps; the dominant period (clipped to ``[8, T_min / 20]``) when None.
     latent_dim : int
@@ -616,10 +619,10 @@ class DeepSegmenter(BaseSegmenter):
         else:  # a phase lasts at least one window and 5 % of the shortest recording
             min_duration = max(window, min(h.shape[0] * stride for h in hidden) // 20)
         labels, scans = [], []
-        # a regime the clustering merged becomes a new state only in a single recording: with
-        # several, a state is what the joint clustering finds recurring (and n_states is kept)
-        single = len(scaled) == 1 and p["n_states"] is None
-        next_state = int(max(lab.max() for lab in window_labels)) + 1 if single else None
+        # a regime the clustering merged becomes a new state only in a single recording, or at
+        # the jumps of a recording whose jump model fits: with several recordings, a state is
+        # otherwise what the joint clustering finds recurring (and n_states is always kept)
+        next_state = int(max(lab.max() for lab in window_labels)) + 1 if p["n_states"] is None else None
         for rec, lab in zip(scaled, window_labels):
             n = rec.shape[0]
             graph = dict(  # the raw-window graph of segmentation.cuts, at the window centres
@@ -642,7 +645,10 @@ class DeepSegmenter(BaseSegmenter):
                 state_cps = _confirmed_switches(rec, switches, window, graph, p, lines_must_fit=len(scaled) == 1)
             cut_cps, _ = graph_cut_change_points(rec, min_size=min_duration, threshold=p["cut_threshold"], **graph)
             cps = _union_change_points(state_cps, cut_cps, tolerance=window)
-            step_labels, next_state = _label_segments(step_labels, cps, next_state)
+            if next_state is not None and (len(scaled) == 1 or by_jumps):
+                step_labels, next_state = _label_segments(step_labels, cps, next_state)
+            else:
+                step_labels, _ = _label_segments(step_labels, cps, None)
             cps = labels_to_change_points(step_labels)  # less any dropped regime change
             if self.refine and cps.size and not by_jumps:  # the scan already placed its jumps
                 refined = refine_boundaries(rec, cps, radius=max(1, window // 2), max_misfit=_LINE_MISFIT)
