@@ -135,3 +135,16 @@ def test_bad_input_gets_a_clear_error() -> None:
         jump_scan(np.zeros(100), radius=10, alpha=1.5)
     with pytest.raises(ValidationError):
         jump_scan(np.array([0.0, np.nan] * 50), radius=10)
+
+
+def test_jump_scan_plot(tmp_path) -> None:
+    pytest.importorskip("matplotlib", reason="matplotlib (extra segpromp[plot]) is not installed")
+    from segpromp.plotting import plot_jump_scan, save_figure
+
+    _, y, truth = paper_trajectory(random_state=8)
+    fig = plot_jump_scan(y, radius=25, true_change_points=truth.change_points)
+    top, bottom = fig.axes
+    scan = jump_scan(y, radius=25)
+    assert len([line for line in top.lines if line.get_color() == "k"]) == scan.change_points.size
+    assert "the model fits" in bottom.get_title()
+    assert save_figure(fig, tmp_path / "jumps.png").stat().st_size > 0
