@@ -451,10 +451,11 @@ def plot_jump_scan(
     positions, statistic, dof = jump_statistic(signal, radius)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     plot_segmentation(signal, scan.change_points, true_change_points=true_change_points, ax=top)
-    bottom.plot(positions, statistic, lw=0.8, color="0.25", label="G(c)")
+    bottom.plot(positions, np.maximum(statistic, 0.1), lw=0.8, color="0.25", label="G(c)")  # log axis
     bottom.axhline(scan.threshold, color="k", lw=1.0, label=f"threshold (level {alpha:g} / T)")
     bottom.axhline(2.0 * chi2.median(dof), color="C1", ls=":", lw=1.2, label="2 x null median")
-    bottom.set_yscale("symlog", linthresh=max(1.0, float(dof)))
+    bottom.set_yscale("log")
+    top.set_xlabel("")
     bottom.set_xlabel("time step")
     bottom.set_ylabel("likelihood ratio G")
     verdict = "fits" if scan.model_fits else "does not fit"
@@ -463,4 +464,5 @@ def plot_jump_scan(
         fontsize="medium",
     )
     bottom.legend(loc="upper right", fontsize="small")
+    fig.tight_layout()
     return fig
