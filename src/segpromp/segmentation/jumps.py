@@ -13,7 +13,9 @@ is independent and has its own variance)::
 
 with ``σ̂²`` the mean squared residual of the least-squares polynomial on the stretch
 (the maximum-likelihood variance). Under the model without a jump, ``G(c)`` is
-asymptotically χ² with ``(q + 1) D`` degrees of freedom.
+asymptotically χ² with ``(q + 1) D`` degrees of freedom. This is the classical
+generalised likelihood ratio for a change in a Gaussian regression (Basseville &
+Nikiforov, "Detection of Abrupt Changes", 1993), applied in a sliding stretch.
 
 **The search.** The largest ``G(c)`` above the χ² quantile at level ``alpha / T``
 (Bonferroni over the ``T`` steps) is a jump; the statistics within ``r`` steps of it,
