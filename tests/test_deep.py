@@ -151,7 +151,7 @@ def test_jumps_of_a_piecewise_smooth_recording_are_the_change_points() -> None:
     seg = DeepSegmenter(random_state=0, epochs=4, latent_dim=4, hidden_dim=8, max_train_windows=256, verbose=False)
     seg.fit(y)
     assert seg.window_ == 50 and seg.jump_scan_.model_fits
-    np.testing.assert_array_equal(seg.change_points_, jump_scan(y[:, None] / y.std(), radius=25, min_size=50).change_points)
+    np.testing.assert_array_equal(seg.change_points_, jump_scan(y[:, None] / y.std(), radius=25, alpha=0.05, min_size=50, n_scales=2).change_points)
     assert covering(truth.change_points, seg.change_points_, y.size) > 0.85
     assert np.unique(seg.labels_[truth.change_points[0] + 5 : truth.change_points[1] - 5]).size == 1
     two = DeepSegmenter(random_state=0, **FAST).fit(two_state(change=230))

@@ -6,25 +6,30 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.special import digamma
 from scipy.stats import chi2
 
 from segpromp.datasets import paper_trajectory
 from segpromp.exceptions import ValidationError
 from segpromp.segmentation.jumps import jump_scan, jump_statistic
+from segpromp.segmentation.metrics import covering
 
 
 def brute_statistic(x: np.ndarray, c: int, r: int, degree: int) -> float:
-    """G(c) from np.polyfit residuals, one channel at a time."""
+    """G(c) from np.polyfit residuals, one channel at a time, over its exact null mean per
+    degree of freedom (the mean of log χ² is log 2 + digamma(ν / 2))."""
 
     def variance(part: np.ndarray) -> float:
         t = np.arange(part.size, dtype=float)
         fit = np.polyval(np.polyfit(t, part, degree), t)
         return float(np.mean((part - fit) ** 2))
 
+    q = degree + 1
+    bartlett = 2 * r * (digamma((2 * r - q) / 2) - digamma((r - q) / 2) - np.log(2)) / (q + 1)
     return sum(
         2 * r * np.log(variance(col[c - r : c + r])) - r * np.log(variance(col[c - r : c])) - r * np.log(variance(col[c : c + r]))
         for col in x.T
-    )
+    ) / bartlett
 
 
 def smooth_noisy(n: int, d: int, seed: int, noise: float = 0.1) -> np.ndarray:
@@ -44,11 +49,20 @@ def test_statistic_matches_the_likelihood_ratio_formula(degree: int) -> None:
         assert statistic[c - 20] == pytest.approx(brute_statistic(x, c, 20, degree), rel=1e-6, abs=1e-6)
 
 
-def test_statistic_follows_its_chi2_null_without_jumps() -> None:
-    stats = np.concatenate([jump_statistic(smooth_noisy(2000, 1, seed), radius=25)[1] for seed in range(5)])
+@pytest.mark.parametrize("radius", [6, 25])
+def test_statistic_follows_its_chi2_null_without_jumps(radius: int) -> None:
+    # Bartlett's correction makes the null mean exact even with few steps per side (the
+    # uncorrected mean is 1.98 and 1.13 times the degrees of freedom at radius 6 and 25)
+    stats = np.concatenate([jump_statistic(smooth_noisy(2000, 1, seed), radius=radius)[1] for seed in range(10)])
     dof = 4
-    assert np.median(stats) / chi2.median(dof) == pytest.approx(1.0, abs=0.25)
-    assert np.mean(stats > chi2.ppf(0.95, dof)) == pytest.approx(0.05, abs=0.04)
+    assert np.mean(stats) == pytest.approx(dof, rel=0.05)
+    assert np.median(stats) / chi2.median(dof) == pytest.approx(1.0, abs=0.15)
+    assert np.mean(stats > chi2.ppf(0.95, dof)) == pytest.approx(0.05, abs=0.03)
+
+
+def test_family_wise_level_holds_with_few_steps_per_side() -> None:
+    alarms = [jump_scan(smooth_noisy(1000, 1, seed), radius=8, alpha=0.1).change_points.size > 0 for seed in range(40)]
+    assert sum(alarms) <= 9  # at most 0.1 expected (Bonferroni is conservative): 4 of 40, with room
 
 
 def test_no_jump_is_found_in_a_smooth_noisy_signal() -> None:
@@ -81,6 +95,28 @@ def test_finds_the_paper_obstacles_and_its_model_fits_the_paper_trajectory() -> 
     assert scan.change_points.size >= 7 and all(hits)
 
 
+def test_a_second_scale_finds_weaker_jumps_and_follows_inflections() -> None:
+    data = [paper_trajectory(random_state=seed) for seed in range(20)]
+
+    def mean_covering(n_scales: int) -> float:
+        return float(np.mean([
+            covering(truth.change_points, jump_scan(y, radius=25, alpha=0.05, min_size=50, n_scales=n_scales).change_points, y.size)
+            for _, y, truth in data
+        ]))
+
+    one, two = mean_covering(1), mean_covering(2)
+    assert one > 0.84 and two > one + 0.01  # the paper's obstacles with factors near 1 show over 50 steps
+    # a noisy sine whose period drops from 500 to 200 steps at 500: over 100 steps it turns, which
+    # two quadratics would call a jump at every inflection; the second scale's cubic follows it
+    t = np.arange(1000)
+    for seed in range(3):
+        phase = 2 * np.pi * np.cumsum(np.where(t < 500, 1 / 500, 1 / 200))
+        x = np.sin(phase) + 0.1 * np.random.default_rng(seed).standard_normal(1000)
+        scan = jump_scan(x, radius=25, alpha=0.05, n_scales=2)
+        assert scan.radii == (25, 50) and scan.model_fits
+        assert all(abs(int(c) - 500) <= 20 for c in scan.change_points)
+
+
 def test_model_does_not_fit_a_periodic_texture() -> None:
     t = np.arange(2000)
     # a sawtooth is piecewise smooth: every tooth is found, and is a piece of the model ...
@@ -94,10 +130,11 @@ def test_model_does_not_fit_a_periodic_texture() -> None:
     fast = np.sin(2 * np.pi * t / 8.0) + 0.05 * np.random.default_rng(2).standard_normal(2000)
     scan = jump_scan(fast, radius=10)
     assert scan.null_ratio > 2 and not scan.model_fits
-    # ... and after a quiet half, the quiet half fits, but the rest is cut into pieces too short to check
+    # ... nor after a quiet half: the jump between them is found, and the oscillation does not fit
     half = np.where(t < 1000, 0.05 * np.random.default_rng(3).standard_normal(2000), 3 + fast)
     scan = jump_scan(half, radius=8)
-    assert scan.null_ratio < 2 and scan.short_fraction > 0.25 and not scan.model_fits
+    assert scan.change_points.tolist() == [1000]
+    assert scan.lack_of_fit > 2 and not scan.model_fits
     # nor a smooth motion whose curvature changes within the stretch (no noise to speak of)
     smooth = np.sin(2 * np.pi * t / 60.0) + 1e-3 * np.random.default_rng(1).standard_normal(2000)
     assert not jump_scan(smooth, radius=25).model_fits

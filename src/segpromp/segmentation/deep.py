@@ -48,11 +48,13 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
 
    * *jumps*, where the recording is piecewise smooth and noisy: the likelihood-ratio
      scan of :func:`~segpromp.segmentation.jumps.jump_scan` (one quadratic and one noise
-     variance per channel against two, over ``w / 2`` steps either side, at family-wise
-     level ``alpha``) is run first, and when its model fits the recording
+     variance per channel against two, over ``r = max(8, w / 2)`` steps either side, and
+     again with cubics over ``2 r``, which see weaker jumps far apart; at family-wise
+     level ``jump_alpha``) is run first, and when its model fits the recording
      (:attr:`~segpromp.segmentation.jumps.JumpScan.model_fits`: between the jumps found
-     the statistic follows its null, and at most a quarter of the recording lies in
-     segments shorter than ``min_duration``: the jumps are occasional) its jumps are
+     the quadratic leaves about the noise's variance and the statistic follows its null,
+     and at most a quarter of the recording lies in segments shorter than
+     ``min_duration``: the jumps are occasional) its jumps are
      change points and are not refined: the scan's maximum already places
      them, and no test of the state switches is as powerful there (the F-test of lines
      below is not made: on a curve it calls every split significant); the switches that
@@ -293,10 +295,14 @@ class DeepSegmenter(BaseSegmenter):
         Shortest segment in steps; when None, the larger of the window and 5 % of the
         shortest recording (a prior: a phase is not shorter than a twentieth of the
         recording; set it for recordings with many short phases). It does not apply to
-        the jumps of a recording whose jump model fits: they are at least ``w / 2`` apart.
+        the jumps of a recording whose jump model fits: they are at least ``max(8, w / 2)``
+        apart.
     alpha : float
-        Family-wise level of the F-test that confirms a state switch on the raw signal,
-        and of the jump scan.
+        Family-wise level of the F-test that confirms a state switch on the raw signal.
+    jump_alpha : float
+        Family-wise level of the jump scan (its statistic is calibrated, and Bonferroni
+        over the steps and scales is conservative: on smooth noisy signals of 1000 steps
+        scanned over 25 and 50 steps either side, the false-alarm rate is 0.03 at 0.05).
     cut_threshold : float
         Smallest ``z`` of a regime change in the raw-window graph (the scan statistic's
         z-score under its lag-conditional null, after variance inflation), and of a state
@@ -346,6 +352,7 @@ class DeepSegmenter(BaseSegmenter):
         max_train_windows: int = 2048,
         min_duration: int | None = None,
         alpha: float = 0.01,
+        jump_alpha: float = 0.05,
         cut_threshold: float = 3.0,
         refine: bool = True,
         device: str = "cpu",
@@ -365,6 +372,7 @@ class DeepSegmenter(BaseSegmenter):
         self.max_train_windows = max_train_windows
         self.min_duration = min_duration
         self.alpha = alpha
+        self.jump_alpha = jump_alpha
         self.cut_threshold = cut_threshold
         self.refine = refine
         self.device = device
@@ -389,6 +397,7 @@ class DeepSegmenter(BaseSegmenter):
         p["max_train_windows"] = check_int(self.max_train_windows, "max_train_windows", minimum=2)
         p["min_duration"] = None if self.min_duration is None else check_int(self.min_duration, "min_duration", minimum=1)
         p["alpha"] = check_real(self.alpha, "alpha", minimum=0.0, maximum=1.0, strict=True)
+        p["jump_alpha"] = check_real(self.jump_alpha, "jump_alpha", minimum=0.0, maximum=1.0, strict=True)
         p["cut_threshold"] = check_real(self.cut_threshold, "cut_threshold")
         if not isinstance(self.refine, (bool, np.bool_)):
             raise ValidationError(f"refine must be True or False, got {self.refine!r}")
@@ -632,9 +641,11 @@ class DeepSegmenter(BaseSegmenter):
             # each step takes the label of its nearest window centre
             step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
             step_labels = merge_short_segments(step_labels, min_duration)
-            radius = max(4, window // 2)
-            long_enough = 2 * radius <= n
-            jumps = jump_scan(rec, radius=radius, alpha=p["alpha"], min_size=min_duration) if long_enough else None
+            radius = max(8, window // 2)  # at least 5 residual degrees of freedom per side
+            if 2 * radius <= n:  # scanned at w / 2 (resolution) and w (power)
+                jumps = jump_scan(rec, radius=radius, alpha=p["jump_alpha"], min_size=min_duration, n_scales=2)
+            else:
+                jumps = None
             scans.append(jumps)
             by_jumps = jumps is not None and jumps.model_fits
             switches = labels_to_change_points(step_labels)
