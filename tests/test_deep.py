@@ -209,6 +209,7 @@ def test_cuda_falls_back_with_a_warning_when_unavailable() -> None:
         ({"learning_rate": 0.0}, "learning_rate"),
         ({"refine": "yes"}, "refine"),
         ({"alpha": 0.0}, "alpha"),
+        ({"jump_alpha": 1.5}, "jump_alpha"),
         ({"cut_threshold": float("nan")}, "cut_threshold"),
         ({"device": 3}, "device"),
         ({"device": "nonsense"}, "device"),
