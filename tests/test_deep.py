@@ -325,3 +325,21 @@ def test_switches_are_tested_by_backward_elimination() -> None:
     switches = [300, 600, 900, 1200, 1500]
     assert _confirmed_switches(x, np.array(switches), 40, graph, p).tolist() == switches
     assert _confirmed_switches(x, np.array([300, 450, 600, 900, 1200, 1500]), 40, graph, p).tolist() == switches
+
+
+def test_a_smooth_noisy_recording_without_jumps_is_left_to_the_state_switches(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Holds and minimum-jerk moves with sensor noise: a quadratic fits every stretch, so the jump
+    model fits, but there is no jump; the segmentation is the one made without the jump scan."""
+    from segpromp.segmentation import jumps
+
+    rng = np.random.default_rng(1)
+    s = np.linspace(0.0, 1.0, 200)
+    move = 10 * s**3 - 15 * s**4 + 6 * s**5
+    start, goal = np.array([0.0, 0.5]), np.array([1.0, -0.5])
+    x = np.concatenate([np.repeat(start[None], 250, 0), start + np.outer(move, goal - start), np.repeat(goal[None], 250, 0)])
+    x = x + 0.05 * rng.standard_normal(x.shape)
+    params = dict(random_state=0, epochs=4, latent_dim=4, hidden_dim=8, max_train_windows=256, verbose=False)
+    seg = DeepSegmenter(**params).fit(x)
+    assert seg.jump_scan_.model_fits and seg.jump_scan_.change_points.size == 0
+    monkeypatch.setattr(jumps.JumpScan, "model_fits", property(lambda self: False))
+    np.testing.assert_array_equal(DeepSegmenter(**params).fit(x).labels_, seg.labels_)

@@ -50,7 +50,8 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
      scan of :func:`~segpromp.segmentation.jumps.jump_scan` (one quadratic and one noise
      variance per channel against two, over ``r = max(8, w / 2)`` steps either side, and
      again with cubics over ``2 r``, which see weaker jumps far apart; at family-wise
-     level ``jump_alpha``) is run first, and when its model fits the recording
+     level ``jump_alpha``) is run first, and when it finds jumps and its model fits the
+     recording
      (:attr:`~segpromp.segmentation.jumps.JumpScan.model_fits`: between the jumps found
      the quadratic leaves about the noise's variance and the statistic follows its null,
      and at most a quarter of the recording lies in segments shorter than
@@ -60,7 +61,8 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
      below is not made: on a curve it calls every split significant); the switches that
      the graph confirms are kept besides. A smooth motion whose curvature changes within
      ``w`` steps (the grating demonstrations, for one) or a periodic texture fails the
-     check, and the state switches are confirmed as below;
+     check, and a smooth noisy motion without a jump (moves and holds) has none: the
+     state switches are confirmed as below;
    * *state switches*: runs shorter than ``min_duration`` (default: ``w`` or 5 % of
      ``T_min``, whichever is larger) are merged into a neighbour, and a remaining switch
      is kept when the data confirm it: the raw signal's F-test of
@@ -334,8 +336,9 @@ class DeepSegmenter(BaseSegmenter):
         Per-epoch training losses: ``"reconstruction"``, ``"manifold"`` and ``"rnn"``.
     jump_scan_ : JumpScan or None, or list of them
         The jump scan of each recording (:func:`~segpromp.segmentation.jumps.jump_scan`;
-        None for a recording shorter than one window); where its ``model_fits``, its jumps
-        are the change points in place of the state switches.
+        None for a recording shorter than one window); where its ``model_fits`` and it found
+        jumps, its jumps are change points, and the line F-test of the state switches is
+        not made.
     """
 
     def __init__(
@@ -647,7 +650,9 @@ class DeepSegmenter(BaseSegmenter):
             else:
                 jumps = None
             scans.append(jumps)
-            by_jumps = jumps is not None and jumps.model_fits
+            # a smooth noisy recording without a jump is left to the state switches (a change of
+            # speed between smooth moves is not a jump, and the line F-test sees it)
+            by_jumps = jumps is not None and jumps.model_fits and jumps.change_points.size > 0
             switches = labels_to_change_points(step_labels)
             if by_jumps:  # piecewise smooth with occasional jumps: the scan replaces the F-test
                 by_graph = _confirmed_switches(rec, switches, window, graph, p, level_test=False)
