@@ -609,7 +609,6 @@ class DeepSegmenter(BaseSegmenter):
         from scipy.ndimage import uniform_filter1d
 
         from .cuts import graph_cut_change_points
-        from .jumps import jump_scan
         from .spectral import refine_boundaries, spectral_state_labels
 
         # average the states over one window: removes the within-period oscillation
@@ -644,11 +643,7 @@ class DeepSegmenter(BaseSegmenter):
             # each step takes the label of its nearest window centre
             step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
             step_labels = merge_short_segments(step_labels, min_duration)
-            radius = max(8, window // 2)  # at least 5 residual degrees of freedom per side
-            if 2 * radius <= n:  # scanned at w / 2 (resolution) and w (power)
-                jumps = jump_scan(rec, radius=radius, alpha=p["jump_alpha"], min_size=min_duration, n_scales=2)
-            else:
-                jumps = None
+            jumps = _scan_jumps(rec, window, min_duration, p["jump_alpha"])
             scans.append(jumps)
             # a smooth noisy recording without a jump is left to the state switches (a change of
             # speed between smooth moves is not a jump, and the line F-test sees it)
@@ -673,6 +668,17 @@ class DeepSegmenter(BaseSegmenter):
             labels.append(step_labels)
         self.jump_scan_ = scans[0] if len(scans) == 1 else scans
         return labels
+
+
+def _scan_jumps(rec: np.ndarray, window: int, min_duration: int, alpha: float) -> Any:
+    """The jump scan of one recording over ``max(8, w / 2)`` steps (resolution) and twice that
+    (power); None when the recording is shorter than the stretch."""
+    from .jumps import jump_scan
+
+    radius = max(8, window // 2)  # at least 5 residual degrees of freedom per side
+    if 2 * radius > rec.shape[0]:
+        return None
+    return jump_scan(rec, radius=radius, alpha=alpha, min_size=min_duration, n_scales=2)
 
 
 def _standardised_block(features: np.ndarray) -> np.ndarray:
