@@ -257,6 +257,29 @@ def test_segments_cut_inside_one_state_become_a_new_state_unless_states_are_fixe
     assert mixed.tolist() == [0, 0, 0, 1, 1, 1, 2, 2]
 
 
+def test_a_regime_change_inside_one_learned_state_needs_the_bonferroni_level() -> None:
+    """A graph cut inside a run of one state must clear ``Φ⁻¹(1 - alpha / T)``; a cut where the
+    states switch within reach only ``cut_threshold`` (already applied by the graph search)."""
+    from scipy.stats import norm
+
+    from segpromp.segmentation.deep import _cuts_the_states_allow
+
+    stride, reach, level = 10, 50, 0.01 / 3000
+    limit = norm.isf(level)
+    assert 4.4 < limit < 4.6
+    labels = np.zeros(300, dtype=np.intp)
+    labels[200:] = 1  # step t takes window (t + 5) // 10: state 1 from step 1995
+    cuts = np.array([1000, 1000, 1980, 2600])
+    z = np.array([limit - 0.01, limit + 0.01, 3.1, 3.1])
+    kept = _cuts_the_states_allow(cuts, z, labels, stride, reach, level)
+    # inside state 0: only the stronger one; next to the switch: kept; inside state 1: dropped
+    assert kept.tolist() == [1000, 1980]
+    # the reach decides what "within the run" means: 55 steps before the switch is out of it
+    assert _cuts_the_states_allow(np.array([1940]), np.array([3.1]), labels, stride, reach, level).size == 0
+    assert _cuts_the_states_allow(np.array([1945]), np.array([3.1]), labels, stride, reach, level).tolist() == [1945]
+    assert _cuts_the_states_allow(np.array([], dtype=np.intp), np.array([]), labels, stride, reach, level).size == 0
+
+
 def test_a_switch_inside_one_smooth_motion_is_not_confirmed_by_lines() -> None:
     """On a slow, noise-free wave the F-test calls any split significant, but two lines do not
     fit there, so only the graph could confirm the switches (and it does not); at a jump in a

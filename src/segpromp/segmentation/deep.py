@@ -86,7 +86,12 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
      signal's windows of ``w`` steps (queries at the window centres, linked to windows
      at every step more than ``w`` steps away), searched top-down and kept above
      ``cut_threshold`` (:func:`~segpromp.segmentation.cuts.graph_cut_change_points`). It
-     finds changes of shape that the state clustering merges.
+     finds changes of shape that the state clustering merges. Where the clustering is
+     clear that there is none (the window labels within ``min_duration`` either side of
+     the change are all one state), the two disagree, and the change must also clear the
+     Gaussian quantile at the F-test's Bonferroni level, ``z > Φ⁻¹(1 − alpha / T)``
+     (about 4.5 for ``T`` = 3000); where the labels are mixed, the clustering has no
+     opinion there and ``cut_threshold`` alone decides.
 
    The union (a regime change within ``w`` steps of a jump or a state switch is the same
    change) is labelled segment by segment: each takes its most frequent state that differs from
@@ -300,7 +305,9 @@ class DeepSegmenter(BaseSegmenter):
         the jumps of a recording whose jump model fits: they are at least ``max(8, w / 2)``
         apart.
     alpha : float
-        Family-wise level of the F-test that confirms a state switch on the raw signal.
+        Family-wise level of the F-test that confirms a state switch on the raw signal
+        (Bonferroni over the ``T`` steps), and the level a regime change inside a run of
+        one state must reach besides ``cut_threshold``.
     jump_alpha : float
         Family-wise level of the jump scan (its statistic is calibrated, and Bonferroni
         over the steps and scales is conservative: on smooth noisy signals of 1000 steps
@@ -654,7 +661,8 @@ class DeepSegmenter(BaseSegmenter):
                 state_cps = _union_change_points(jumps.change_points, by_graph, tolerance=window)
             else:
                 state_cps = _confirmed_switches(rec, switches, window, graph, p, lines_must_fit=len(scaled) == 1)
-            cut_cps, _ = graph_cut_change_points(rec, min_size=min_duration, threshold=p["cut_threshold"], **graph)
+            cut_cps, cut_z = graph_cut_change_points(rec, min_size=min_duration, threshold=p["cut_threshold"], **graph)
+            cut_cps = _cuts_the_states_allow(cut_cps, cut_z, lab, stride, min_duration, p["alpha"] / n)
             cps = _union_change_points(state_cps, cut_cps, tolerance=window)
             if next_state is not None and (len(scaled) == 1 or by_jumps):
                 step_labels, next_state = _label_segments(step_labels, cps, next_state)
@@ -679,6 +687,26 @@ def _scan_jumps(rec: np.ndarray, window: int, min_duration: int, alpha: float) -
     if 2 * radius > rec.shape[0]:
         return None
     return jump_scan(rec, radius=radius, alpha=alpha, min_size=min_duration, n_scales=2)
+
+
+def _cuts_the_states_allow(
+    cuts: np.ndarray, z: np.ndarray, window_labels: np.ndarray, stride: int, reach: int, level: float
+) -> np.ndarray:
+    """The regime changes ``cuts`` (graph ``z`` each) that the learned states leave open.
+
+    A cut where the window labels within ``reach`` steps either side are all one state
+    lies inside a run that the clustering, at the number of states it chose, calls one
+    phase: the graph's evidence must then also clear the one-sided Gaussian quantile at
+    ``level`` (the F-test's family-wise ``alpha / T``, Bonferroni over the steps), not
+    only ``cut_threshold``. Elsewhere every cut is kept.
+    """
+    from scipy.stats import norm
+
+    limit = float(norm.isf(level))
+    lo = np.clip((cuts - reach + stride // 2) // stride, 0, window_labels.size - 1)
+    hi = np.clip((cuts + reach + stride // 2) // stride, 0, window_labels.size - 1)
+    one_state = np.array([np.unique(window_labels[a : b + 1]).size == 1 for a, b in zip(lo, hi)], dtype=bool)
+    return cuts[~one_state | (z > limit)].astype(np.intp)
 
 
 def _standardised_block(features: np.ndarray) -> np.ndarray:
