@@ -257,20 +257,6 @@ def test_segments_cut_inside_one_state_become_a_new_state_unless_states_are_fixe
     assert mixed.tolist() == [0, 0, 0, 1, 1, 1, 2, 2]
 
 
-def test_the_number_of_states_is_the_finest_clear_eigengap() -> None:
-    from segpromp.segmentation.deep import _relative_eigengap
-
-    # ratios 4, 1.5, 3, 1.1: two clear levels, K = 2 and K = 4; the finer one is taken
-    assert _relative_eigengap(np.array([0.0, 0.01, 0.04, 0.06, 0.18, 0.2])) == 4
-    # no eigenvalue doubles: the largest ratio (1.5, at K = 2)
-    assert _relative_eigengap(np.array([0.0, 0.1, 0.15, 0.2, 0.25])) == 2
-    # a path graph (one slow drift), λ_k ∝ (k - 1)²: ratios 4, 2.25, 1.78, 1.56
-    assert _relative_eigengap(0.01 * np.array([0.0, 1.0, 4.0, 9.0, 16.0, 25.0])) == 3
-    # eigenvalues below the floor 1e-3 count as 1e-3: a degenerate start is not a gap
-    assert _relative_eigengap(np.array([0.0, 1e-6, 2e-6, 0.5, 0.6])) == 3
-    assert _relative_eigengap(np.array([0.0, 0.3])) == 1
-
-
 def test_a_regime_change_inside_one_learned_state_needs_the_bonferroni_level() -> None:
     """A graph cut inside a run of one state must clear ``Φ⁻¹(1 - alpha / T)``; a cut where the
     states switch within reach only ``cut_threshold`` (already applied by the graph search)."""
@@ -278,38 +264,20 @@ def test_a_regime_change_inside_one_learned_state_needs_the_bonferroni_level() -
 
     from segpromp.segmentation.deep import _cuts_the_states_allow
 
-    reach, level = 50, 0.01 / 3000
+    stride, reach, level = 10, 50, 0.01 / 3000
     limit = norm.isf(level)
     assert 4.4 < limit < 4.6
-    states = np.zeros(3000, dtype=np.intp)
-    states[2000:] = 1
+    labels = np.zeros(300, dtype=np.intp)
+    labels[200:] = 1  # step t takes window (t + 5) // 10: state 1 from step 1995
     cuts = np.array([1000, 1000, 1980, 2600])
     z = np.array([limit - 0.01, limit + 0.01, 3.1, 3.1])
-    kept = _cuts_the_states_allow(cuts, z, states, reach, level)
+    kept = _cuts_the_states_allow(cuts, z, labels, stride, reach, level)
     # inside state 0: only the stronger one; next to the switch: kept; inside state 1: dropped
     assert kept.tolist() == [1000, 1980]
-    # the reach decides what "within the run" means
-    assert _cuts_the_states_allow(np.array([1949]), np.array([3.1]), states, reach, level).size == 0
-    assert _cuts_the_states_allow(np.array([1950]), np.array([3.1]), states, reach, level).tolist() == [1950]
-    assert _cuts_the_states_allow(np.array([], dtype=np.intp), np.array([]), states, reach, level).size == 0
-
-
-def test_a_state_only_of_the_windows_straddling_changes_is_dissolved() -> None:
-    from segpromp.segmentation.deep import _dissolve_transitions
-
-    span = 30
-    bridge = np.repeat([0, 2, 1], [200, 20, 180])
-    # state 2 lies only between two established phases, shorter than the span: split at its middle
-    (out,) = _dissolve_transitions([bridge], span)
-    assert out.tolist() == np.repeat([0, 1], [210, 190]).tolist()
-    # the same state as a short final phase somewhere else: a state of its own, kept everywhere
-    final = np.repeat([0, 1, 2], [200, 180, 20])
-    kept = _dissolve_transitions([bridge, final], span)
-    assert kept[0].tolist() == bridge.tolist() and kept[1].tolist() == final.tolist()
-    # not a transition: between two runs of one state, too long, or within a flicker of short runs
-    for labels in (np.repeat([0, 2, 0], [200, 20, 180]), np.repeat([0, 2, 1], [200, 30, 170]),
-                   np.repeat([0, 1, 0, 2, 1, 0], [10, 10, 10, 10, 10, 350])):
-        assert _dissolve_transitions([labels], span)[0].tolist() == labels.tolist()
+    # the reach decides what "within the run" means: 55 steps before the switch is out of it
+    assert _cuts_the_states_allow(np.array([1940]), np.array([3.1]), labels, stride, reach, level).size == 0
+    assert _cuts_the_states_allow(np.array([1945]), np.array([3.1]), labels, stride, reach, level).tolist() == [1945]
+    assert _cuts_the_states_allow(np.array([], dtype=np.intp), np.array([]), labels, stride, reach, level).size == 0
 
 
 def test_a_switch_inside_one_smooth_motion_is_not_confirmed_by_lines() -> None:

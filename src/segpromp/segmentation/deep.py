@@ -38,20 +38,12 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    with the eq. (2) machinery of :func:`~segpromp.segmentation.spectral.spectral_state_labels`: Gaussian
    affinity on a sparse kNN graph of at most 800 states evenly spaced in time (the
    others take the state of their nearest one), σ by its heuristic (median kNN distance). Unless
-   ``n_states`` is given, the number of states comes from the relative eigengaps
-   ``λ_{K+1} / λ_K`` (``K >= 2``, ``λ_K`` floored at ``1e-3``) of the normalised
-   Laplacian: the largest ``K`` whose eigenvalue at least doubles after it, or, where none
-   does, the ``K`` with the largest ratio. Scale-free, and less prone than the absolute
-   gap to splitting one slowly drifting phase into several states; of several clear
-   levels of a hierarchy of states it takes the finest, because the tests below drop a
-   state switch that the data do not confirm, but nothing restores a state the
-   clustering merged (a short final phase whose few windows make only a small gap, for
-   one). It never chooses a single state: a recording with one phase relies on the
-   minimum duration below. A finer level may hold a state made only of the windows that
-   straddle sharp changes (each mixes the two states around it): a state whose every run
-   is shorter than ``2 w`` and lies between two established phases of different states
-   is split between them (:func:`_dissolve_transitions`; unless ``n_states`` is given).
-   All recordings are clustered together, so labels agree across recordings.
+   ``n_states`` is given, the number of states is the relative eigengap of the
+   normalised Laplacian, ``K = argmax_{K >= 2} λ_{K+1} / λ_K`` (``λ_K`` floored at
+   ``1e-3``): scale-free, and less prone than the absolute gap to splitting one slowly
+   drifting phase into several states (it never chooses a single state: a recording
+   with one phase relies on the minimum duration below). All recordings are clustered
+   together, so labels agree across recordings.
 5. **Change points** come from three complementary tests, per recording:
 
    * *jumps*, where the recording is piecewise smooth and noisy: the likelihood-ratio
@@ -139,7 +131,6 @@ from .base import BaseSegmenter, labels_to_change_points, merge_short_segments
 __all__ = ["DeepSegmenter", "manifold_penalty", "dominant_period"]
 
 _RESAMPLED = 24  # points per channel and window fed to the autoencoder (at most)
-_CLEAR_GAP = 2.0  # λ_{K+1} / λ_K of a clear level of states (see _relative_eigengap)
 _LANDMARKS = 800  # most hidden states the spectral graph is built on (evenly spaced in time)
 _MAX_QUERIES = 2000  # most query windows of a raw-window graph (segmentation.cuts)
 _MAX_DATABASE = 20000  # most windows a query window may be linked to
@@ -650,20 +641,15 @@ class DeepSegmenter(BaseSegmenter):
         # the jumps of a recording whose jump model fits: with several recordings, a state is
         # otherwise what the joint clustering finds recurring (and n_states is always kept)
         next_state = int(max(lab.max() for lab in window_labels)) + 1 if p["n_states"] is None else None
-        # each step takes the label of its nearest window centre
-        state_runs = [
-            lab[np.minimum((np.arange(rec.shape[0]) + stride // 2) // stride, lab.size - 1)]
-            for rec, lab in zip(scaled, window_labels)
-        ]
-        if p["n_states"] is None:
-            state_runs = _dissolve_transitions(state_runs, 2 * window)
-        for rec, runs in zip(scaled, state_runs):
+        for rec, lab in zip(scaled, window_labels):
             n = rec.shape[0]
             graph = dict(  # the raw-window graph of segmentation.cuts, at the window centres
                 window=window, step=max(stride, math.ceil(n / _MAX_QUERIES)),
                 database_step=max(1, math.ceil(n / _MAX_DATABASE)),
             )
-            step_labels = merge_short_segments(runs, min_duration)
+            # each step takes the label of its nearest window centre
+            step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
+            step_labels = merge_short_segments(step_labels, min_duration)
             jumps = _scan_jumps(rec, window, min_duration, p["jump_alpha"])
             scans.append(jumps)
             # a smooth noisy recording without a jump is left to the state switches (a change of
@@ -676,7 +662,7 @@ class DeepSegmenter(BaseSegmenter):
             else:
                 state_cps = _confirmed_switches(rec, switches, window, graph, p, lines_must_fit=len(scaled) == 1)
             cut_cps, cut_z = graph_cut_change_points(rec, min_size=min_duration, threshold=p["cut_threshold"], **graph)
-            cut_cps = _cuts_the_states_allow(cut_cps, cut_z, runs, min_duration, p["alpha"] / n)
+            cut_cps = _cuts_the_states_allow(cut_cps, cut_z, lab, stride, min_duration, p["alpha"] / n)
             cps = _union_change_points(state_cps, cut_cps, tolerance=window)
             if next_state is not None and (len(scaled) == 1 or by_jumps):
                 step_labels, next_state = _label_segments(step_labels, cps, next_state)
@@ -703,10 +689,12 @@ def _scan_jumps(rec: np.ndarray, window: int, min_duration: int, alpha: float) -
     return jump_scan(rec, radius=radius, alpha=alpha, min_size=min_duration, n_scales=2)
 
 
-def _cuts_the_states_allow(cuts: np.ndarray, z: np.ndarray, states: np.ndarray, reach: int, level: float) -> np.ndarray:
+def _cuts_the_states_allow(
+    cuts: np.ndarray, z: np.ndarray, window_labels: np.ndarray, stride: int, reach: int, level: float
+) -> np.ndarray:
     """The regime changes ``cuts`` (graph ``z`` each) that the learned states leave open.
 
-    A cut where the per-step ``states`` within ``reach`` steps either side are all one state
+    A cut where the window labels within ``reach`` steps either side are all one state
     lies inside a run that the clustering, at the number of states it chose, calls one
     phase: the graph's evidence must then also clear the one-sided Gaussian quantile at
     ``level`` (the F-test's family-wise ``alpha / T``, Bonferroni over the steps), not
@@ -715,38 +703,10 @@ def _cuts_the_states_allow(cuts: np.ndarray, z: np.ndarray, states: np.ndarray, 
     from scipy.stats import norm
 
     limit = float(norm.isf(level))
-    one_state = np.array([np.unique(states[max(0, c - reach) : c + reach + 1]).size == 1 for c in cuts], dtype=bool)
+    lo = np.clip((cuts - reach + stride // 2) // stride, 0, window_labels.size - 1)
+    hi = np.clip((cuts + reach + stride // 2) // stride, 0, window_labels.size - 1)
+    one_state = np.array([np.unique(window_labels[a : b + 1]).size == 1 for a, b in zip(lo, hi)], dtype=bool)
     return cuts[~one_state | (z > limit)].astype(np.intp)
-
-
-def _dissolve_transitions(states: list[np.ndarray], span: int) -> list[np.ndarray]:
-    """Give the steps of a transition state to the states it lies between.
-
-    A window straddling a change mixes the two states around it, and so do the GRU states
-    averaged over one more window: the descriptors of the ``2 w`` steps about a sharp
-    change lie between the two states', and may cluster into a state of their own. Such a
-    state has every run (in every recording) shorter than ``span`` and between runs of
-    two different states that last at least ``span`` each; each of its runs is split at its
-    middle between them. A short phase at either end of a recording, one between two runs
-    of the same state, or one within a flicker of short runs, is left as it is.
-    """
-    runs: dict[int, list[tuple[int, int, int, int | None, int | None]]] = {}
-    for i, lab in enumerate(states):
-        bounds = np.concatenate([[0], labels_to_change_points(lab), [lab.size]])
-        seq = [int(st) for st in lab[bounds[:-1]]]
-        length = np.diff(bounds)
-        for r, st in enumerate(seq):
-            # a neighbour counts only as an established phase, at least `span` long
-            left = seq[r - 1] if r > 0 and length[r - 1] >= span else None
-            right = seq[r + 1] if r + 1 < len(seq) and length[r + 1] >= span else None
-            runs.setdefault(st, []).append((i, int(bounds[r]), int(bounds[r + 1]), left, right))
-    out = [lab.copy() for lab in states]
-    for state_runs in runs.values():
-        if all(a is not None and b is not None and a != b and hi - lo < span for _, lo, hi, a, b in state_runs):
-            for i, lo, hi, a, b in state_runs:
-                out[i][lo : (lo + hi) // 2] = a
-                out[i][(lo + hi) // 2 : hi] = b
-    return out
 
 
 def _standardised_block(features: np.ndarray) -> np.ndarray:
@@ -782,14 +742,12 @@ def _raw_features(scaled: list[np.ndarray], stride: int) -> list[np.ndarray]:
 
 
 def _relative_eigengap(eigenvalues: np.ndarray) -> int:
-    """Number of states: the largest ``K >= 2`` with ``λ_{K+1} >= 2 λ_K``, else the ``K >= 2``
-    maximising ``λ_{K+1} / λ_K`` (1 when fewer than 3 eigenvalues)."""
+    """Number of states ``K >= 2`` maximising ``λ_{K+1} / λ_K`` (1 when fewer than 3 eigenvalues)."""
     lam = np.asarray(eigenvalues, dtype=np.float64)
     if lam.size < 3:
         return 1
     ratios = lam[2:] / np.maximum(lam[1:-1], 1e-3)
-    clear = np.flatnonzero(ratios >= _CLEAR_GAP)
-    return int(clear[-1] if clear.size else np.argmax(ratios)) + 2
+    return int(np.argmax(ratios)) + 2
 
 
 def _confirmed_switches(
