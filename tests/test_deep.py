@@ -280,6 +280,31 @@ def test_a_regime_change_inside_one_learned_state_needs_the_bonferroni_level() -
     assert _cuts_the_states_allow(np.array([], dtype=np.intp), np.array([]), labels, stride, reach, level).size == 0
 
 
+def test_an_unmatched_phase_at_an_end_of_a_recording_becomes_a_state() -> None:
+    """Windows of one state in a tight cloud, then a sweep away from it at the end, its windows
+    labelled with the cloud's state: the sweep's windows match nothing of their state (their
+    nearest non-overlapping windows are far), so the final run becomes a state of its own."""
+    from segpromp.segmentation.deep import _end_phases_apart
+
+    rng = np.random.default_rng(0)
+    cloud = 0.1 * rng.standard_normal((90, 2))
+    sweep = 5.0 + np.arange(10)[:, None] * np.ones((1, 2))  # consecutive windows √2 apart
+    features = np.concatenate([cloud, sweep])
+    labels = [np.zeros(100, dtype=np.intp)]
+    (out,) = _end_phases_apart(labels, features, overlap=5, min_windows=3)
+    assert out.tolist() == [0] * 90 + [1] * 10
+    # at the start just as well
+    (head,) = _end_phases_apart([np.zeros(100, dtype=np.intp)], features[::-1].copy(), overlap=5, min_windows=3)
+    assert head.tolist() == [1] * 10 + [0] * 90
+    # shorter than a phase, or in the middle of the recording: left as it is
+    assert _end_phases_apart(labels, features, overlap=5, min_windows=11)[0].tolist() == labels[0].tolist()
+    middle = np.concatenate([cloud[:45], sweep, cloud[45:]])
+    assert _end_phases_apart(labels, middle, overlap=5, min_windows=3)[0].tolist() == labels[0].tolist()
+    # fitted with a second recording that has the same final sweep, the sweep is matched
+    twice = _end_phases_apart([labels[0], labels[0].copy()], np.concatenate([features, features + 0.01]), 5, 3)
+    assert all(lab.tolist() == labels[0].tolist() for lab in twice)
+
+
 def test_a_switch_inside_one_smooth_motion_is_not_confirmed_by_lines() -> None:
     """On a slow, noise-free wave the F-test calls any split significant, but two lines do not
     fit there, so only the graph could confirm the switches (and it does not); at a jump in a

@@ -43,7 +43,14 @@ The pipeline, for one recording or several at once (needs ``segpromp[deep]``, i.
    ``1e-3``): scale-free, and less prone than the absolute gap to splitting one slowly
    drifting phase into several states (it never chooses a single state: a recording
    with one phase relies on the minimum duration below). All recordings are clustered
-   together, so labels agree across recordings.
+   together, so labels agree across recordings. A phase at an end of a recording shorter
+   than about two windows makes no cluster of its own (its few windows have most of their
+   ``k`` neighbours elsewhere) and is out of the raw-window graph's reach below: its
+   windows sit in a state they do not resemble. Where the windows that start or end a
+   recording are, for at least ``min_duration`` steps, discords of their state (each
+   one's nearest non-overlapping window of its state lies beyond the state's far-out
+   fence, :func:`_end_phases_apart`), they become a state of their own (unless
+   ``n_states`` is given).
 5. **Change points** come from three complementary tests, per recording:
 
    * *jumps*, where the recording is piecewise smooth and noisy: the likelihood-ratio
@@ -636,6 +643,8 @@ class DeepSegmenter(BaseSegmenter):
             min_duration = p["min_duration"]
         else:  # a phase lasts at least one window and 5 % of the shortest recording
             min_duration = max(window, min(h.shape[0] * stride for h in hidden) // 20)
+        if p["n_states"] is None:
+            window_labels = _end_phases_apart(window_labels, joint, horizon, math.ceil(min_duration / stride))
         labels, scans = [], []
         # a regime the clustering merged becomes a new state only in a single recording, or at
         # the jumps of a recording whose jump model fits: with several recordings, a state is
@@ -687,6 +696,55 @@ def _scan_jumps(rec: np.ndarray, window: int, min_duration: int, alpha: float) -
     if 2 * radius > rec.shape[0]:
         return None
     return jump_scan(rec, radius=radius, alpha=alpha, min_size=min_duration, n_scales=2)
+
+
+def _end_phases_apart(
+    window_labels: list[np.ndarray], features: np.ndarray, overlap: int, min_windows: int
+) -> list[np.ndarray]:
+    """Window labels where an unmatched phase at either end of a recording is a state of its own.
+
+    A phase at an end of a recording that is shorter than about two windows escapes both the
+    clustering (its few windows make no cluster of their own among their ``k`` neighbours)
+    and the raw-window graph (it holds no two windows apart from each other). Its windows
+    then sit in a state they do not resemble: each window's distance to the nearest window
+    of its own state that does not overlap it (at least ``overlap`` window centres away, or
+    in another recording; the matrix profile within the state) lies beyond Tukey's
+    far-out fence of that state's distances, ``Q3 + 3 IQR``. Such windows are *discords*.
+    The run of discords that starts a recording, or ends it, becomes a new state when it
+    lasts at least ``min_windows`` windows and is not the whole recording. A phase that
+    recurs, in the recording or in another one fitted with it, finds its match and stays.
+    """
+    from sklearn.neighbors import NearestNeighbors
+
+    states = np.concatenate(window_labels)
+    recording = np.concatenate([np.full(lab.size, i) for i, lab in enumerate(window_labels)])
+    position = np.concatenate([np.arange(lab.size) for lab in window_labels])
+    discord = np.zeros(states.size, dtype=bool)
+    for state in np.unique(states):
+        idx = np.flatnonzero(states == state)
+        # the 2·overlap + 1 nearest may all overlap the window: one more is enough
+        dist, near = NearestNeighbors(n_neighbors=min(idx.size, 2 * overlap + 2)).fit(features[idx]).kneighbors(features[idx])
+        apart = (recording[idx][near] != recording[idx][:, None]) | (np.abs(position[idx][near] - position[idx][:, None]) >= overlap)
+        profile = np.where(apart, dist, np.inf).min(axis=1)
+        matched = profile[np.isfinite(profile)]
+        if matched.size == 0:
+            continue
+        q1, q3 = np.percentile(matched, [25, 75])
+        discord[idx] = profile > q3 + 3.0 * (q3 - q1)
+    def leading_run(flags: np.ndarray) -> int:
+        return flags.size if flags.all() else int(np.argmin(flags))
+
+    out = [lab.copy() for lab in window_labels]
+    new_state = int(states.max()) + 1
+    for lab, unmatched in zip(out, np.split(discord, np.cumsum([lab.size for lab in window_labels])[:-1])):
+        head, tail = leading_run(unmatched), leading_run(unmatched[::-1])
+        if min_windows <= head < lab.size:
+            lab[:head] = new_state
+            new_state += 1
+        if min_windows <= tail < lab.size:
+            lab[lab.size - tail :] = new_state
+            new_state += 1
+    return out
 
 
 def _cuts_the_states_allow(
