@@ -723,14 +723,17 @@ def _end_phases_apart(
     for state in np.unique(states):
         idx = np.flatnonzero(states == state)
         # the 2·overlap + 1 nearest may all overlap the window: one more is enough
-        dist, near = NearestNeighbors(n_neighbors=min(idx.size, 2 * overlap + 2)).fit(features[idx]).kneighbors(features[idx])
-        apart = (recording[idx][near] != recording[idx][:, None]) | (np.abs(position[idx][near] - position[idx][:, None]) >= overlap)
+        search = NearestNeighbors(n_neighbors=min(idx.size, 2 * overlap + 2)).fit(features[idx])
+        dist, near = search.kneighbors(features[idx])
+        other_recording = recording[idx][near] != recording[idx][:, None]
+        apart = other_recording | (np.abs(position[idx][near] - position[idx][:, None]) >= overlap)
         profile = np.where(apart, dist, np.inf).min(axis=1)
         matched = profile[np.isfinite(profile)]
         if matched.size == 0:
             continue
         q1, q3 = np.percentile(matched, [25, 75])
         discord[idx] = profile > q3 + 3.0 * (q3 - q1)
+
     def leading_run(flags: np.ndarray) -> int:
         return flags.size if flags.all() else int(np.argmin(flags))
 
