@@ -264,20 +264,20 @@ def test_a_regime_change_inside_one_learned_state_needs_the_bonferroni_level() -
 
     from segpromp.segmentation.deep import _cuts_the_states_allow
 
-    stride, reach, level = 10, 50, 0.01 / 3000
+    reach, level = 50, 0.01 / 3000
     limit = norm.isf(level)
     assert 4.4 < limit < 4.6
-    labels = np.zeros(300, dtype=np.intp)
-    labels[200:] = 1  # step t takes window (t + 5) // 10: state 1 from step 1995
+    labels = np.zeros(3000, dtype=np.intp)
+    labels[1995:] = 1  # the per-step states of windows every 10 steps: state 1 from step 1995
     cuts = np.array([1000, 1000, 1980, 2600])
     z = np.array([limit - 0.01, limit + 0.01, 3.1, 3.1])
-    kept = _cuts_the_states_allow(cuts, z, labels, stride, reach, level)
+    kept = _cuts_the_states_allow(cuts, z, labels, reach, level)
     # inside state 0: only the stronger one; next to the switch: kept; inside state 1: dropped
     assert kept.tolist() == [1000, 1980]
     # the reach decides what "within the run" means: 55 steps before the switch is out of it
-    assert _cuts_the_states_allow(np.array([1940]), np.array([3.1]), labels, stride, reach, level).size == 0
-    assert _cuts_the_states_allow(np.array([1945]), np.array([3.1]), labels, stride, reach, level).tolist() == [1945]
-    assert _cuts_the_states_allow(np.array([], dtype=np.intp), np.array([]), labels, stride, reach, level).size == 0
+    assert _cuts_the_states_allow(np.array([1940]), np.array([3.1]), labels, reach, level).size == 0
+    assert _cuts_the_states_allow(np.array([1945]), np.array([3.1]), labels, reach, level).tolist() == [1945]
+    assert _cuts_the_states_allow(np.array([], dtype=np.intp), np.array([]), labels, reach, level).size == 0
 
 
 def test_an_unmatched_phase_at_an_end_of_a_recording_becomes_a_state() -> None:

@@ -657,8 +657,8 @@ class DeepSegmenter(BaseSegmenter):
                 database_step=max(1, math.ceil(n / _MAX_DATABASE)),
             )
             # each step takes the label of its nearest window centre
-            step_labels = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
-            step_labels = merge_short_segments(step_labels, min_duration)
+            runs = lab[np.minimum((np.arange(n) + stride // 2) // stride, lab.size - 1)]
+            step_labels = merge_short_segments(runs, min_duration)
             jumps = _scan_jumps(rec, window, min_duration, p["jump_alpha"])
             scans.append(jumps)
             # a smooth noisy recording without a jump is left to the state switches (a change of
@@ -671,7 +671,7 @@ class DeepSegmenter(BaseSegmenter):
             else:
                 state_cps = _confirmed_switches(rec, switches, window, graph, p, lines_must_fit=len(scaled) == 1)
             cut_cps, cut_z = graph_cut_change_points(rec, min_size=min_duration, threshold=p["cut_threshold"], **graph)
-            cut_cps = _cuts_the_states_allow(cut_cps, cut_z, lab, stride, min_duration, p["alpha"] / n)
+            cut_cps = _cuts_the_states_allow(cut_cps, cut_z, runs, min_duration, p["alpha"] / n)
             cps = _union_change_points(state_cps, cut_cps, tolerance=window)
             if next_state is not None and (len(scaled) == 1 or by_jumps):
                 step_labels, next_state = _label_segments(step_labels, cps, next_state)
@@ -750,23 +750,19 @@ def _end_phases_apart(
     return out
 
 
-def _cuts_the_states_allow(
-    cuts: np.ndarray, z: np.ndarray, window_labels: np.ndarray, stride: int, reach: int, level: float
-) -> np.ndarray:
+def _cuts_the_states_allow(cuts: np.ndarray, z: np.ndarray, states: np.ndarray, reach: int, level: float) -> np.ndarray:
     """The regime changes ``cuts`` (graph ``z`` each) that the learned states leave open.
 
-    A cut where the window labels within ``reach`` steps either side are all one state
-    lies inside a run that the clustering, at the number of states it chose, calls one
-    phase: the graph's evidence must then also clear the one-sided Gaussian quantile at
-    ``level`` (the F-test's family-wise ``alpha / T``, Bonferroni over the steps), not
-    only ``cut_threshold``. Elsewhere every cut is kept.
+    A cut where the per-step ``states`` (before short runs are merged) within ``reach``
+    steps either side are all one state lies inside a run that the clustering, at the
+    number of states it chose, calls one phase: the graph's evidence must then also clear
+    the one-sided Gaussian quantile at ``level`` (the F-test's family-wise ``alpha / T``,
+    Bonferroni over the steps), not only ``cut_threshold``. Elsewhere every cut is kept.
     """
     from scipy.stats import norm
 
     limit = float(norm.isf(level))
-    lo = np.clip((cuts - reach + stride // 2) // stride, 0, window_labels.size - 1)
-    hi = np.clip((cuts + reach + stride // 2) // stride, 0, window_labels.size - 1)
-    one_state = np.array([np.unique(window_labels[a : b + 1]).size == 1 for a, b in zip(lo, hi)], dtype=bool)
+    one_state = np.array([np.unique(states[max(0, c - reach) : c + reach + 1]).size == 1 for c in cuts], dtype=bool)
     return cuts[~one_state | (z > limit)].astype(np.intp)
 
 
