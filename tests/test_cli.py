@@ -149,11 +149,12 @@ def test_adapt_writes_figure_and_summary(tmp_path: Path, capsys) -> None:
     assert (out / "adapt.png").read_bytes().startswith(b"\x89PNG")
 
 
-def test_segment_with_the_deep_method_reports_its_jump_scan(recording: Path, tmp_path: Path) -> None:
+def test_segment_with_the_deep_method_reports_its_criterion(recording: Path, tmp_path: Path) -> None:
     pytest.importorskip("torch", reason="torch (extra segpromp[deep]) is not installed")
     out = tmp_path / "seg.json"
     assert main(["segment", str(recording), "--method", "deep", "--seed", "0", "--out", str(out)]) == 0
     result = json.loads(out.read_text())
-    scan = result["jump_scan"]
-    assert scan["model_fits"] and scan["null_ratio"] < 2  # the paper's trajectory: a noisy sine cut by jumps
-    assert set(scan["jumps"]) <= set(result["change_points"])
+    criterion = result["criterion"]
+    assert criterion["window"] >= 8 and criterion["min_duration"] == criterion["window"]
+    assert criterion["change_point_cost_nats"] > 0
+    assert all(0 < c < result["n_steps"] for c in result["change_points"])

@@ -171,3 +171,15 @@ def test_shared_tssb_epfl_gait(monkeypatch: pytest.MonkeyPatch) -> None:
     gait = real.load_gaitmap()
     assert gait.imu.shape == (7928, 12)
     assert gait.stride_borders.shape == (58, 2)
+
+
+@needs_shared
+def test_basicmotions_recordings_and_their_activities() -> None:
+    recordings = real.load_basicmotions()
+    assert len(recordings) == 20
+    for rec in recordings:
+        assert rec.y.shape[1] == 6 and rec.columns[0] == "acc_x"
+        assert rec.change_points.size + 1 == len(rec.activities)
+        assert np.all(np.diff(np.concatenate([[0], rec.change_points, [rec.y.shape[0]]])) > 0)
+        assert set(rec.activities) <= {"Standing", "Walking", "Running", "Badminton"}
+        assert all(a != b for a, b in zip(rec.activities[:-1], rec.activities[1:]))

@@ -7,13 +7,12 @@ import segpromp as sp
 from segpromp.exceptions import ValidationError
 from segpromp.segmentation import SpectralSegmenter
 from segpromp.segmentation.base import labels_to_change_points, labels_to_segments
+from segpromp.segmentation.features import quadrature_amplitude, window_features
 from segpromp.segmentation.spectral import (
     prune_boundaries,
-    quadrature_amplitude,
     refine_boundaries,
     spectral_state_labels,
     two_line_misfit,
-    window_features,
 )
 
 

@@ -8,6 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import segpromp as sp
+from segpromp.exceptions import ValidationError
 
 
 def test_reproduces_algorithm_2_step_by_step() -> None:
@@ -55,3 +56,45 @@ def test_rejects_bad_arguments() -> None:
         sp.datasets.paper_trajectory(noise_level=-0.1)
     with pytest.raises(sp.ValidationError, match="random_state"):
         sp.datasets.paper_trajectory(random_state="seed")
+
+
+def test_synthetic_task_ground_truth_is_consistent() -> None:
+    from segpromp.datasets import STATE_KINDS, synthetic_task
+
+    y, truth = synthetic_task(n_steps=20_000, n_segments=12, n_dims=5, n_states=4, random_state=3)
+    assert y.shape == truth.clean.shape == (20_000, 5)
+    assert truth.change_points.size == 11 and np.all(np.diff(truth.change_points) >= 400)  # 2 x the longest period
+    bounds = np.concatenate([[0], truth.change_points, [20_000]])
+    assert [(a, b) for a, b, _ in truth.segments] == list(zip(bounds[:-1].tolist(), bounds[1:].tolist()))
+    assert all(np.all(truth.labels[a:b] == s) for a, b, s in truth.segments)
+    assert all(s1 != s2 for (_, _, s1), (_, _, s2) in zip(truth.segments[:-1], truth.segments[1:]))
+    assert sorted(truth.kinds) == sorted(STATE_KINDS)
+    assert np.abs(np.diff(truth.clean, axis=0)).max() < 0.2  # continuous: every phase starts where the last ended
+    assert np.std(y - truth.clean) == pytest.approx(0.02, rel=0.05)
+    same, _ = synthetic_task(n_steps=20_000, n_segments=12, n_dims=5, n_states=4, random_state=3)
+    np.testing.assert_array_equal(y, same)
+
+
+def test_synthetic_task_states_recur_with_their_own_motion() -> None:
+    from segpromp.datasets import synthetic_task
+
+    y, truth = synthetic_task(n_steps=30_000, n_segments=20, n_dims=3, n_states=4, noise_level=0.0, random_state=0)
+    for state, kind in enumerate(truth.kinds):
+        parts = [truth.clean[a:b] for a, b, s in truth.segments if s == state]
+        if kind == "hold":
+            assert all(np.ptp(p, axis=0).max() == 0 for p in parts)
+        if kind in ("oscillation", "circle"):
+            assert all(np.ptp(p, axis=0).max() > 0.2 for p in parts)
+
+
+def test_synthetic_task_bad_parameters() -> None:
+    from segpromp.datasets import synthetic_task
+
+    with pytest.raises(ValidationError, match="n_steps"):
+        synthetic_task(n_steps=1000, n_segments=10)  # segments of at least 400 steps do not fit
+    with pytest.raises(ValidationError, match="n_dims"):
+        synthetic_task(n_dims=1)
+    with pytest.raises(ValidationError, match="period_range"):
+        synthetic_task(period_range=(50.0,))
+    with pytest.raises(ValidationError, match="n_states"):
+        synthetic_task(n_states=1)

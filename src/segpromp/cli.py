@@ -121,13 +121,11 @@ def _cmd_segment(args: argparse.Namespace) -> int:
         "labels": np.asarray(segmenter.labels_).tolist(),
         "segments": [list(map(int, s)) for s in segmenter.segments_],
     }
-    scan = getattr(segmenter, "jump_scan_", None)
-    if scan is not None:  # DeepSegmenter: whether the jumps of its scan are the change points
-        result["jump_scan"] = {
-            "model_fits": bool(scan.model_fits),
-            "null_ratio": float(scan.null_ratio),
-            "short_fraction": float(scan.short_fraction),
-            "jumps": np.asarray(scan.change_points).tolist(),
+    if hasattr(segmenter, "penalty_"):  # DeepSegmenter: the lengths and the criterion it used
+        result["criterion"] = {
+            "window": int(segmenter.window_),
+            "min_duration": int(segmenter.min_duration_),
+            "change_point_cost_nats": float(segmenter.penalty_),
         }
     _write_json(result, args.out)
     return 0

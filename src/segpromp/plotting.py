@@ -27,7 +27,6 @@ __all__ = [
     "plot_conditioning",
     "plot_segmentation",
     "plot_embedding",
-    "plot_jump_scan",
 ]
 
 
@@ -424,45 +423,4 @@ def plot_embedding(hidden_states: Any, labels: Any, ax: Any = None) -> Any:
     ax.set_xlabel("principal component 1")
     ax.set_ylabel("principal component 2")
     ax.legend(loc="best", fontsize="small")
-    return fig
-
-
-def plot_jump_scan(
-    signal: Any,
-    radius: int,
-    alpha: float = 0.01,
-    min_size: int | None = None,
-    true_change_points: Any = None,
-) -> Any:
-    """The jump scan of a recording (:func:`~segpromp.segmentation.jumps.jump_scan`).
-
-    Top: the z-scored channels with the detected jumps (solid black) and the true change
-    points (dashed red) when given. Bottom: the likelihood-ratio statistic ``G(c)``, the
-    detection threshold, and twice the median of its χ² null (the bound on the median of
-    ``G`` between the jumps below which the model fits); the title gives the null ratio,
-    the share of steps in short segments and whether the model fits.
-    """
-    from scipy.stats import chi2
-
-    from .segmentation.jumps import jump_scan, jump_statistic
-
-    plt = _pyplot()
-    scan = jump_scan(signal, radius, alpha=alpha, min_size=min_size)
-    positions, statistic, dof = jump_statistic(signal, radius)
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    plot_segmentation(signal, scan.change_points, true_change_points=true_change_points, ax=top)
-    bottom.plot(positions, np.maximum(statistic, 0.1), lw=0.8, color="0.25", label="G(c)")  # log axis
-    bottom.axhline(scan.threshold, color="k", lw=1.0, label=f"threshold (level {alpha:g} / T)")
-    bottom.axhline(2.0 * chi2.median(dof), color="C1", ls=":", lw=1.2, label="2 x null median")
-    bottom.set_yscale("log")
-    top.set_xlabel("")
-    bottom.set_xlabel("time step")
-    bottom.set_ylabel("likelihood ratio G")
-    verdict = "fits" if scan.model_fits else "does not fit"
-    bottom.set_title(
-        f"null ratio {scan.null_ratio:.2f}, {100 * scan.short_fraction:.0f} % of steps in short segments: the model {verdict}",
-        fontsize="medium",
-    )
-    bottom.legend(loc="upper right", fontsize="small")
-    fig.tight_layout()
     return fig

@@ -27,12 +27,14 @@ __all__ = [
     "GratingData",
     "TSSBSeries",
     "GaitData",
+    "BasicMotionsRecording",
     "data_dir",
     "load_grating",
     "load_tssb",
     "epfl3d_names",
     "load_epfl3d",
     "load_gaitmap",
+    "load_basicmotions",
     "load_lasa",
     "lasa_shapes",
 ]
@@ -300,6 +302,68 @@ def load_gaitmap() -> GaitData:
     if imu.shape[1] != len(sensors) or len(sensors) != len(axes):
         raise DataFileError(f"{str(imu_path)!r}: header and data columns disagree")
     return GaitData(imu, [f"{s}/{a}" for s, a in zip(sensors, axes)], borders, feet)
+
+
+@dataclass(frozen=True)
+class BasicMotionsRecording:
+    """One BasicMotions recording: 6-D smart-watch IMU, ten-second activities in a row.
+
+    Attributes
+    ----------
+    name : str
+        File name, e.g. ``"recording_00.csv"``.
+    y : ndarray of shape (T, 6)
+        ``acc_x, acc_y, acc_z, gyr_x, gyr_y, gyr_z`` at 10 Hz.
+    columns : list of str
+        The column names.
+    change_points : ndarray of int
+        First sample of each new activity.
+    activities : list of str
+        The activity of every segment, in order (one more than change points).
+    """
+
+    name: str
+    y: np.ndarray
+    columns: list[str]
+    change_points: np.ndarray
+    activities: list[str]
+
+
+def load_basicmotions() -> list[BasicMotionsRecording]:
+    """Load the BasicMotions recordings and their activity change points (``basicmotions/``).
+
+    Returns
+    -------
+    list of BasicMotionsRecording
+        In the order of ``truth.json``.
+
+    Raises
+    ------
+    DataFileError
+        If ``truth.json`` or a recording is missing or malformed.
+    """
+    import json
+
+    truth_path = _data_file("basicmotions", "truth.json")
+    try:
+        truth = json.loads(truth_path.read_text())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise DataFileError(f"cannot read {str(truth_path)!r}: {exc}") from exc
+    out = []
+    for name, entry in truth.items():
+        path = _data_file("basicmotions", name)
+        try:
+            with path.open() as fh:
+                columns = fh.readline().strip().split(",")
+            y = np.loadtxt(path, delimiter=",", skiprows=1, dtype=np.float64, ndmin=2)
+            cps = np.asarray(entry["change_points"], dtype=np.intp)
+            activities = [str(a) for a in entry["activities"]]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise DataFileError(f"cannot read the BasicMotions recording {str(path)!r}: {exc}") from exc
+        if y.shape[1] != len(columns) or len(activities) != cps.size + 1:
+            raise DataFileError(f"{str(path)!r}: header, data and truth.json disagree")
+        out.append(BasicMotionsRecording(name, y, columns, cps, activities))
+    return out
 
 
 def _lasa() -> Any:

@@ -1,4 +1,4 @@
-"""Synthetic trajectories with ground truth: the paper's Algorithm 2 generator."""
+"""Synthetic trajectories with ground truth: the paper's Algorithm 2 generator and long multi-phase tasks."""
 
 from __future__ import annotations
 
@@ -8,8 +8,12 @@ from typing import Any
 import numpy as np
 
 from .._validation import check_int, check_random_state, check_real
+from ..exceptions import ValidationError
 
-__all__ = ["GroundTruth", "paper_trajectory"]
+__all__ = ["GroundTruth", "TaskTruth", "paper_trajectory", "synthetic_task", "STATE_KINDS"]
+
+#: the kinds of motion a state of :func:`synthetic_task` can be, in the order they are dealt
+STATE_KINDS = ("reach", "oscillation", "hold", "circle")
 
 
 @dataclass(frozen=True)
@@ -96,3 +100,157 @@ def paper_trajectory(
             seen[key] = len(seen)
         labels[start:stop] = seen[key]
     return t, y, GroundTruth(clean=clean, windows=windows, change_points=change_points, labels=labels)
+
+
+@dataclass(frozen=True)
+class TaskTruth:
+    """What :func:`synthetic_task` knows about the recording it made.
+
+    Attributes
+    ----------
+    clean : ndarray of shape (T, D)
+        The recording without observation noise.
+    change_points : ndarray of int
+        First sample of every segment but the first, sorted, strictly inside ``(0, T)``.
+    labels : ndarray of int, shape (T,)
+        The state of every step; recurring states share a label.
+    segments : list of (start, stop, state)
+        Half-open segments covering ``[0, T)``.
+    kinds : list of str
+        The kind of each state (one of :data:`STATE_KINDS`), indexed by state.
+    periods : list of float
+        Each state's period in steps (oscillations and circles; ``nan`` otherwise).
+    """
+
+    clean: np.ndarray
+    change_points: np.ndarray
+    labels: np.ndarray = field(repr=False)
+    segments: list[tuple[int, int, int]]
+    kinds: list[str]
+    periods: list[float]
+
+
+def _unit(rng: np.random.RandomState, n_dims: int) -> np.ndarray:
+    v = rng.standard_normal(n_dims)
+    return v / np.linalg.norm(v)
+
+
+def _minimum_jerk(n: int) -> np.ndarray:
+    """The minimum-jerk profile ``10τ³ - 15τ⁴ + 6τ⁵`` from 0 to 1 over ``n`` steps (Flash & Hogan 1985)."""
+    tau = np.linspace(0.0, 1.0, n)
+    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+
+
+def synthetic_task(
+    n_steps: int = 20_000,
+    n_segments: int = 10,
+    n_dims: int = 7,
+    n_states: int = 4,
+    noise_level: float = 0.02,
+    period_range: tuple[float, float] = (20.0, 200.0),
+    random_state: Any = None,
+) -> tuple[np.ndarray, TaskTruth]:
+    """A long multi-dimensional recording made of many phases of a few recurring states.
+
+    ``n_states`` states are dealt the kinds of :data:`STATE_KINDS` in a random order
+    (cycling when there are more than four), each with parameters fixed for the state:
+
+    * ``reach``: a minimum-jerk move to a new target, drawn per instance uniformly in
+      ``[-d, d]^D`` (``d`` the state's reach, ``U(0.5, 1.5)``);
+    * ``oscillation``: ``a sin(2π k / P)`` along a fixed unit direction about where the
+      phase starts (period ``P`` log-uniform in ``period_range``, amplitude ``U(0.2, 1)``);
+    * ``hold``: the position where the phase starts;
+    * ``circle``: a circle of radius ``U(0.2, 1)`` and period ``P`` in a fixed random plane,
+      starting where the phase starts.
+
+    Every phase starts where the previous one ended, so the clean recording is continuous.
+    The sequence of states is a random walk that never repeats a state twice in a row;
+    segment lengths are ``2 max(period_range)`` plus a Dirichlet(4) share of the rest, so
+    every phase holds at least two cycles of the slowest oscillation. Gaussian noise of
+    standard deviation ``noise_level`` is added to every channel.
+
+    Parameters
+    ----------
+    n_steps : int
+        Number of steps ``T``.
+    n_segments : int
+        Number of segments (phases).
+    n_dims : int
+        Number of channels ``D`` (at least 2: a circle needs a plane).
+    n_states : int
+        Number of distinct states (at least 2, at most ``n_segments`` unless that is 1).
+    noise_level : float
+        Standard deviation of the observation noise.
+    period_range : (float, float)
+        Smallest and largest period of the oscillations and circles, in steps.
+    random_state : None, int or RandomState
+
+    Returns
+    -------
+    y : ndarray of shape (T, D)
+    truth : TaskTruth
+    """
+    n_steps = check_int(n_steps, "n_steps", minimum=2)
+    n_segments = check_int(n_segments, "n_segments", minimum=1)
+    n_dims = check_int(n_dims, "n_dims", minimum=2)
+    n_states = check_int(n_states, "n_states", minimum=1 if n_segments == 1 else 2, maximum=max(2, n_segments))
+    noise_level = check_real(noise_level, "noise_level", minimum=0.0)
+    if np.ndim(period_range) != 1 or np.size(period_range) != 2:
+        raise ValidationError(f"period_range must be a pair (shortest, longest) of periods in steps, got {period_range!r}")
+    low = check_real(period_range[0], "period_range[0]", minimum=2.0)
+    high = check_real(period_range[1], "period_range[1]", minimum=low)
+    shortest = int(np.ceil(2 * high))
+    if n_segments * shortest > n_steps:
+        raise ValidationError(
+            f"n_steps must allow {n_segments} segments of at least {shortest} steps (two of the longest "
+            f"periods), i.e. n_steps >= {n_segments * shortest}, got {n_steps}"
+        )
+    rng = check_random_state(random_state)
+
+    kinds = [STATE_KINDS[i % len(STATE_KINDS)] for i in rng.permutation(max(n_states, len(STATE_KINDS)))][:n_states]
+    params = []
+    for kind in kinds:
+        params.append({
+            "period": float(np.exp(rng.uniform(np.log(low), np.log(high)))),
+            "size": float(rng.uniform(0.2, 1.0)),
+            "reach": float(rng.uniform(0.5, 1.5)),
+            "u": _unit(rng, n_dims),
+            "v": _unit(rng, n_dims),
+        })
+        u, v = params[-1]["u"], params[-1]["v"]
+        v = v - (v @ u) * u  # the circle's plane: two orthonormal directions
+        params[-1]["v"] = v / np.linalg.norm(v)
+
+    sequence = [int(rng.randint(n_states))]
+    for _ in range(n_segments - 1):
+        sequence.append(int(rng.choice([s for s in range(n_states) if s != sequence[-1]])))
+    shares = rng.dirichlet(np.full(n_segments, 4.0))
+    lengths = shortest + np.floor(shares * (n_steps - n_segments * shortest)).astype(np.intp)
+    lengths[-1] += n_steps - int(lengths.sum())
+
+    clean = np.empty((n_steps, n_dims))
+    position = rng.uniform(-0.5, 0.5, n_dims)
+    segments, start = [], 0
+    for state, length in zip(sequence, lengths):
+        kind, p = kinds[state], params[state]
+        k = np.arange(1, length + 1, dtype=np.float64)[:, None]
+        theta = 2.0 * np.pi * k / p["period"]
+        if kind == "reach":
+            target = rng.uniform(-p["reach"], p["reach"], n_dims)
+            part = position + _minimum_jerk(length)[:, None] * (target - position)
+        elif kind == "oscillation":
+            part = position + p["size"] * np.sin(theta) * p["u"]
+        elif kind == "circle":
+            part = position + p["size"] * ((np.cos(theta) - 1.0) * p["u"] + np.sin(theta) * p["v"])
+        else:
+            part = np.repeat(position[None, :], length, axis=0)
+        clean[start : start + length] = part
+        position = part[-1]
+        segments.append((start, start + int(length), state))
+        start += int(length)
+
+    y = clean + rng.normal(0.0, noise_level, clean.shape)
+    labels = np.repeat(np.asarray(sequence, dtype=np.intp), lengths)
+    change_points = np.array([s for s, _, _ in segments[1:]], dtype=np.intp)
+    periods = [p["period"] if kind in ("oscillation", "circle") else float("nan") for kind, p in zip(kinds, params)]
+    return y, TaskTruth(clean, change_points, labels, segments, kinds, periods)

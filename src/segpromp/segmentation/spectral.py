@@ -15,17 +15,16 @@ from scipy import sparse
 from scipy.linalg import eigh
 from scipy.sparse.linalg import eigsh
 from scipy.stats import f as f_distribution
-from scipy.ndimage import median_filter
 from sklearn.cluster import KMeans
 from threadpoolctl import threadpool_limits
 from sklearn.neighbors import NearestNeighbors
 
 from .._validation import check_finite_array, check_int, check_random_state, check_real, check_trajectory
+from .features import local_descriptors
 from ..exceptions import ValidationError
 from .base import BaseSegmenter, _check_change_points, labels_to_change_points, labels_to_segments, merge_short_segments
 
-__all__ = ["SpectralSegmenter", "spectral_state_labels", "refine_boundaries", "window_features", "quadrature_amplitude",
-           "prune_boundaries", "two_line_misfit"]
+__all__ = ["SpectralSegmenter", "spectral_state_labels", "refine_boundaries", "prune_boundaries", "two_line_misfit"]
 
 
 def _int_seed(rng: np.random.RandomState) -> int:
@@ -198,56 +197,6 @@ def spectral_state_labels(
         "landmarks": landmarks, "embedding": embedding,
     }
     return labels, info
-
-
-def _moving_sums(x: np.ndarray, w: int) -> np.ndarray:
-    """Sums of ``x`` over centred windows of ``w`` steps, shrunk at the edges; also their sizes."""
-    n = x.shape[0]
-    c = np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(x, axis=0)])
-    lo = np.clip(np.arange(n) - w // 2, 0, n)
-    hi = np.clip(np.arange(n) - w // 2 + w, 0, n)
-    return c[hi] - c[lo], (hi - lo)
-
-
-def window_features(y: Any, scales: Any) -> np.ndarray:
-    """Sliding-window statistics of every channel at every scale (centred windows).
-
-    For each channel (already scaled by the caller) and window length ``w``: the local
-    level (mean), the local slope times ``w`` (the change across the window), and the
-    local amplitude (standard deviation about the local linear trend). All three are in
-    the units of the channel, so no feature is amplified beyond the signal's own scale.
-
-    Parameters
-    ----------
-    y : array-like of shape (T, D)
-    scales : sequence of int
-        Window lengths in steps.
-
-    Returns
-    -------
-    ndarray of shape (T, 3 * D * len(scales))
-    """
-    x = check_trajectory(y, "y")
-    n = x.shape[0]
-    t = np.arange(n, dtype=np.float64)[:, None]
-    out = []
-    for w in scales:
-        w = check_int(w, "scales", minimum=2)
-        s0 = _moving_sums(np.ones((n, 1)), w)[0]
-        st = _moving_sums(t, w)[0]
-        stt = _moving_sums(t * t, w)[0]
-        sy = _moving_sums(x, w)[0]
-        sty = _moving_sums(t * x, w)[0]
-        syy = _moving_sums(x * x, w)[0]
-        mean_t = st / s0
-        mean_y = sy / s0
-        var_t = np.maximum(stt / s0 - mean_t**2, 1e-12)
-        cov_ty = sty / s0 - mean_t * mean_y
-        slope = cov_ty / var_t
-        var_y = np.maximum(syy / s0 - mean_y**2, 0.0)
-        resid = np.maximum(var_y - slope * cov_ty, 0.0)
-        out += [mean_y, slope * w, np.sqrt(resid)]
-    return np.concatenate(out, axis=1)
 
 
 def _prefix_sums(x: np.ndarray) -> list[np.ndarray]:
@@ -429,39 +378,6 @@ def prune_boundaries(signal: Any, change_points: Any, radius: int, alpha: float 
     return np.asarray(kept, dtype=np.intp)
 
 
-def _running_median(a: np.ndarray, size: int) -> np.ndarray:
-    """Centred running median of every column over ``size`` steps.
-
-    Exact for ``size <= 65``; beyond, the median of block medians (blocks of
-    ``size // 16`` steps), which keeps the cost ``O(T)`` for long windows.
-    """
-    if size <= 65:
-        return median_filter(a, size=(size, 1), mode="nearest")
-    block = size // 16
-    n = a.shape[0]
-    n_blocks = -(-n // block)
-    padded = np.concatenate([a, np.repeat(a[-1:], n_blocks * block - n, axis=0)])
-    medians = np.median(padded.reshape(n_blocks, block, a.shape[1]), axis=1)
-    smoothed = median_filter(medians, size=(17, 1), mode="nearest")
-    return np.repeat(smoothed, block, axis=0)[:n]
-
-
-def quadrature_amplitude(level: np.ndarray, slope: np.ndarray) -> np.ndarray:
-    """Local amplitude ``A = sqrt(m² + (s / ω)²)`` of every channel from local level and slope.
-
-    For an oscillation ``a · sin(ωt)`` the local level is ``m ≈ a sin(ωt)`` and the slope
-    ``s ≈ a ω cos(ωt)``, so ``A ≈ |a|`` whatever the phase — a phase-invariant amplitude.
-    ``ω`` is estimated per channel, scale-free and robust to jumps, as
-    ``median|s| / median|m − median(m)|`` (the two medians agree for a sinusoid). For
-    non-oscillating channels ``A`` is a position–velocity energy in the channel's units.
-    """
-    centred = level - np.median(level, axis=0)
-    spread = np.median(np.abs(centred), axis=0)
-    rate = np.median(np.abs(slope), axis=0)
-    omega = np.where((spread > 0) & (rate > 0), rate / np.where(spread > 0, spread, 1.0), 1.0)
-    return np.sqrt(centred**2 + (slope / omega) ** 2)
-
-
 class SpectralSegmenter(BaseSegmenter):
     """Segmentation by spectral clustering (paper eq. 2) of sliding-window features.
 
@@ -472,10 +388,10 @@ class SpectralSegmenter(BaseSegmenter):
     2. Per-step features at the window lengths ``w0, 2 w0, 4 w0`` (``scales``; default
        ``w0 = max(5, T_min // 100)``, a fixed fraction of the shortest recording):
 
-       * the phase-invariant local amplitude of :func:`quadrature_amplitude` (local
+       * the phase-invariant local amplitude of :func:`~segpromp.segmentation.features.quadrature_amplitude` (local
          level and slope over ``w0``), running-median filtered over ``2 w0 + 1`` and
          ``4 w0 + 1`` steps (robust to the spikes that jumps leave in a local slope);
-       * :func:`window_features` (local level, slope × w, amplitude about the local
+       * :func:`~segpromp.segmentation.features.window_features` (local level, slope × w, amplitude about the local
          trend) at ``2 w0`` and ``4 w0``.
 
        Every feature is in the units of the scaled channel (no per-feature whitening,
@@ -569,18 +485,7 @@ class SpectralSegmenter(BaseSegmenter):
     @staticmethod
     def _features(scaled: list[np.ndarray], scales: tuple[int, int, int]) -> list[np.ndarray]:
         w0, w1, w2 = scales
-        d = scaled[0].shape[1]
-        base = np.concatenate([window_features(x, [w0]) for x in scaled])
-        # pooled over the recordings, so that the amplitude means the same in each
-        amplitude = quadrature_amplitude(base[:, :d], base[:, d : 2 * d] / w0)
-        splits = np.cumsum([x.shape[0] for x in scaled])[:-1]
-        return [
-            np.concatenate(
-                [_running_median(a, 2 * w0 + 1), _running_median(a, 4 * w0 + 1), window_features(x, [w1, w2])],
-                axis=1,
-            )
-            for x, a in zip(scaled, np.split(amplitude, splits))
-        ]
+        return local_descriptors(scaled, w0, median_sizes=(2 * w0 + 1, 4 * w0 + 1), scales=(w1, w2))
 
     @staticmethod
     def _prune(x: np.ndarray, labels: np.ndarray, radius: int, alpha: float) -> np.ndarray:

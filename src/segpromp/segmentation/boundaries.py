@@ -1,0 +1,179 @@
+"""The one criterion that turns per-window states into change points: a minimum description length.
+
+The clustering gives every window a state; what it does not say is which of its state
+switches are real. Here that is decided by one criterion, the same for one recording or
+many. Each state ``k`` is a Gaussian ``N(μ_k, Σ)`` over the window features, with the
+means of the windows the clustering put in it and one shared covariance ``Σ`` (the pooled
+within-state covariance, Ledoit–Wolf shrunk so that it is well conditioned in any
+dimension). A segmentation is a state path ``s_1 .. s_n`` over the windows of each
+recording, every run at least ``m`` windows long, and its description length is
+
+    DL(s) = Σ_t ½ (x_t − μ_{s_t})ᵀ Σ⁻¹ (x_t − μ_{s_t}) / τ  +  β · (number of switches),
+
+the data's code length under the states plus that of the change points (two-part MDL,
+Rissanen 1978). ``τ`` is the integrated autocorrelation time of the within-state
+residuals: overlapping windows, and a recurrent network's memory, make neighbouring
+windows alike, and ``n / τ`` is the number of independent windows they are worth.
+``β = log(n / τ) + log(K − 1)`` nats is the code length of one change point: where it is
+among the ``n / τ`` independent positions and which of the ``K − 1`` other states follows.
+The path of least description length is found exactly, by dynamic programming over
+(window, state) with the run-length constraint (a semi-Markov Viterbi), in ``O(n K²)``
+time and ``O(n K)`` memory: no ``n x n`` matrix.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .._validation import check_finite_array, check_int, check_real
+from ..exceptions import ValidationError
+
+__all__ = ["segment_states", "state_costs", "change_point_penalty", "minimum_description_path"]
+
+
+def state_costs(features: list[np.ndarray], labels: list[np.ndarray], tau: float) -> list[np.ndarray]:
+    """Per-window code length of every state, in nats.
+
+    Parameters
+    ----------
+    features : list of ndarray, each (n_i, F)
+        Window features of each recording, rows in time order.
+    labels : list of ndarray of int, each (n_i,)
+        A state for every window, ``0 .. K-1``; a state without windows gets ``inf``.
+    tau : float
+        Windows that one independent window is worth (``>= 1``).
+
+    Returns
+    -------
+    list of ndarray, each (n_i, K)
+        ``½ (x_t − μ_k)ᵀ Σ⁻¹ (x_t − μ_k) / τ`` (the constants common to all states dropped).
+    """
+    from sklearn.covariance import LedoitWolf
+
+    x = np.concatenate(features)
+    lab = np.concatenate(labels).astype(np.intp)
+    n_states = int(lab.max()) + 1
+    used = np.bincount(lab, minlength=n_states) > 0
+    means = np.stack([x[lab == k].mean(axis=0) if used[k] else np.zeros(x.shape[1]) for k in range(n_states)])
+    cov = LedoitWolf(assume_centered=True).fit(x - means[lab]).covariance_
+    ridge = 1e-12 * max(float(np.trace(cov)) / cov.shape[0], np.finfo(float).tiny)
+    factor = np.linalg.cholesky(cov + ridge * np.eye(cov.shape[0]))
+    # L⁻¹ (x − μ): Mahalanobis distances become Euclidean ones
+    white_x, white_means = np.linalg.solve(factor, x.T).T, np.linalg.solve(factor, means.T).T
+    sq = (white_x**2).sum(axis=1)[:, None] - 2.0 * white_x @ white_means.T + (white_means**2).sum(axis=1)[None, :]
+    costs = np.where(used[None, :], 0.5 * np.maximum(sq, 0.0) / tau, np.inf)
+    return np.split(costs, np.cumsum([len(f) for f in features])[:-1])
+
+
+def change_point_penalty(n_windows: int, tau: float, n_states: int) -> float:
+    """``β = log(n / τ) + log(K − 1)``: the code length of a change point, in nats."""
+    n_eff = max(2.0, n_windows / max(tau, 1.0))
+    return math.log(n_eff) + math.log(max(1, n_states - 1))
+
+
+def minimum_description_path(costs: Any, penalty: float, min_length: int) -> np.ndarray:
+    """The state path of least total cost plus ``penalty`` per switch, every run ``>= min_length``.
+
+    Parameters
+    ----------
+    costs : array-like of shape (n, K)
+        Cost of state ``k`` at window ``t`` (``inf`` where a state is not allowed).
+    penalty : float
+        Cost of one switch, ``>= 0``.
+    min_length : int
+        Shortest run, in windows; a sequence shorter than that is one run.
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+        The state of every window.
+    """
+    c = np.asarray(costs, dtype=np.float64)
+    if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] < 1:
+        raise ValidationError(f"costs must be a non-empty (n, K) array, got shape {c.shape}")
+    if np.any(np.isnan(c)) or not np.all(np.isfinite(c).any(axis=1)):
+        raise ValidationError("costs must be numbers, with at least one finite state per window")
+    penalty = check_real(penalty, "penalty", minimum=0.0)
+    m = check_int(min_length, "min_length", minimum=1)
+    n, k = c.shape
+    c = np.where(np.isfinite(c), c, np.finfo(np.float64).max / (4.0 * n))  # a forbidden state never pays
+    prefix = np.concatenate([np.zeros((1, k)), np.cumsum(c, axis=0)])
+    if n < 2 * m or k == 1:
+        return np.full(n, int(np.argmin(prefix[n])), dtype=np.intp)
+    # best[t, j]: least cost of windows [0, t) whose last run is in state j and at least m long
+    best = np.full((n + 1, k), np.inf)
+    came_from = np.full((n + 1, k), -1, dtype=np.intp)  # -1: the run goes on; else the state before it
+    best[m] = prefix[m]
+    came_from[m] = -2  # the first run starts at 0
+    states = np.arange(k)
+    for t in range(m + 1, n + 1):
+        extend = best[t - 1] + c[t - 1]
+        before = best[t - m]
+        order = np.argsort(before)[:2]
+        # the cheapest other state to switch from, for every state j
+        source = np.where(states == order[0], order[1] if k > 1 else order[0], order[0])
+        switch = before[source] + penalty + (prefix[t] - prefix[t - m])
+        take = switch < extend
+        best[t] = np.where(take, switch, extend)
+        came_from[t] = np.where(take, source, -1)
+    path = np.empty(n, dtype=np.intp)
+    t, j = n, int(np.argmin(best[n]))
+    while t > 0:
+        src = came_from[t, j]
+        if src == -1:
+            path[t - 1] = j
+            t -= 1
+        else:
+            path[t - m : t] = j
+            t -= m
+            j = int(src) if src >= 0 else j
+    return path
+
+
+def segment_states(
+    features: list[np.ndarray], labels: list[np.ndarray], tau: float, penalty: float = 1.0, min_length: int = 1, max_iter: int = 20
+) -> tuple[list[np.ndarray], float]:
+    """The criterion of this module: the state paths of minimum description length.
+
+    The states' means start from the clustering's ``labels`` and are re-estimated from the
+    paths until the paths no longer change (hard EM, as segmental k-means does), at most
+    ``max_iter`` times; every step lowers the description length.
+
+    Parameters
+    ----------
+    features : list of ndarray, each (n_i, F)
+        Window features of each recording, rows in time order.
+    labels : list of ndarray of int, each (n_i,)
+        The clustering's state of every window, ``0 .. K-1``.
+    tau : float
+        Windows that one independent window is worth (``>= 1``).
+    penalty : float
+        Multiplies ``β``.
+    min_length : int
+        Shortest run, in windows.
+    max_iter : int
+        Most re-estimations of the means.
+
+    Returns
+    -------
+    paths : list of ndarray of int, each (n_i,)
+    beta : float
+        The code length of one change point used, ``penalty · β``.
+    """
+    tau = check_real(tau, "tau", minimum=1.0)
+    penalty = check_real(penalty, "penalty", minimum=0.0)
+    if len(features) != len(labels) or any(len(f) != len(lab) for f, lab in zip(features, labels)):
+        raise ValidationError("features and labels must have one row per window of each recording")
+    n_states = int(max(np.max(lab) for lab in labels)) + 1
+    beta = penalty * change_point_penalty(sum(len(f) for f in features), tau, n_states)
+    paths = [np.asarray(lab, dtype=np.intp) for lab in labels]
+    for _ in range(max_iter):
+        costs = state_costs(features, paths, tau)
+        new = [minimum_description_path(c, beta, min_length) for c in costs]
+        if all(np.array_equal(a, b) for a, b in zip(new, paths)):
+            break
+        paths = new
+    return paths, beta

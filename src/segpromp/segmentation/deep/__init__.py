@@ -1,0 +1,305 @@
+"""Deep unsupervised segmentation: window autoencoder + RNN + spectral clustering (paper section II.A).
+
+For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in four stages:
+
+1. **Windows** (:mod:`segpromp.segmentation.features`). Every channel is z-scored over all
+   recordings. The window ``w`` is the period of the strongest oscillation that stands out
+   from red noise (:func:`~segpromp.segmentation.features.dominant_period`), or the shortest
+   window, 8 steps, where there is none; windows are centred every ``s = round(w / 5)`` steps.
+2. **Networks** (:mod:`.networks`). The autoencoder with the manifold term of eq. (1) embeds
+   every window; the bidirectional GRU reads the embeddings, and its hidden states
+   ``[h→_t, h←_t]`` summarise the motion before and after each window.
+3. **States** (eq. 2, :func:`~segpromp.segmentation.spectral.spectral_state_labels`). The
+   hidden states (averaged over one window) joined with raw descriptors at the same centres
+   (phase-invariant amplitude, local level, slope and spread), each block scaled to a total
+   variance of 1, are clustered on a Gaussian-affinity kNN graph; the number of states is
+   the relative eigengap of the normalised Laplacian, ``argmax_K λ_{K+1} / λ_K``. All
+   recordings are clustered together, so a state means the same in each.
+4. **Boundaries** (:mod:`segpromp.segmentation.boundaries`). One criterion decides which
+   state switches are change points: the state path of minimum description length, with
+   every phase at least ``min_duration`` long (default one window). Each state is a Gaussian
+   over the clustered features; a change point costs ``β = log(n / τ) + log(K − 1)`` nats.
+
+Every length comes from the signal (its period), none from the recording's length. Memory is
+``O(T·k)``: no ``T x T`` matrix is built anywhere.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any, Callable
+
+import numpy as np
+
+from ..._validation import check_int, check_random_state, check_real
+from ...exceptions import ValidationError
+from ..base import BaseSegmenter
+from ..boundaries import segment_states
+from ..features import MIN_WINDOW, Windows, dominant_period, local_descriptors, standardised_block
+from . import networks
+from .networks import Training, manifold_penalty, torch_module
+
+__all__ = ["DeepSegmenter", "manifold_penalty"]
+
+_LANDMARKS = 800  # most windows the spectral graph is built on (evenly spaced in time)
+_MAX_STATES = 10  # most states the eigengap may choose
+
+
+def _boolean(value: Any, name: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValidationError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def _optional(check: Callable[..., Any], **limits: Any) -> Callable[[Any, str], Any]:
+    return lambda value, name: None if value is None else check(value, name, **limits)
+
+
+def _device_name(value: Any, name: str) -> str:
+    if not isinstance(value, str):
+        raise ValidationError(f"{name} must be a torch device name such as 'cpu' or 'cuda', got {value!r}")
+    return value
+
+
+#: every hyperparameter and how it is checked
+_PARAMETERS: dict[str, Callable[[Any, str], Any]] = {
+    "n_states": _optional(check_int, minimum=1),
+    "window": _optional(check_int, minimum=2),
+    "min_duration": _optional(check_int, minimum=1),
+    "penalty": lambda v, n: check_real(v, n, minimum=0.0),
+    "latent_dim": lambda v, n: check_int(v, n, minimum=1, maximum=1024),
+    "hidden_dim": lambda v, n: check_int(v, n, minimum=1, maximum=1024),
+    "manifold_weight": lambda v, n: check_real(v, n, minimum=0.0),
+    "epochs": lambda v, n: check_int(v, n, minimum=1, maximum=10_000),
+    "device": _device_name,
+    "verbose": _boolean,
+}
+
+
+class DeepSegmenter(BaseSegmenter):
+    """Autoencoder + RNN + spectral clustering segmentation (paper section II.A, eqs. 1 and 2).
+
+    See the module docstring for the four stages. Needs torch (``segpromp[deep]``):
+    constructing the estimator without it raises an ImportError naming the extra.
+
+    Parameters
+    ----------
+    n_states : int, optional
+        Number of states; chosen by the relative eigengap when None.
+    window : int, optional
+        Window length in steps; the dominant period (at least 8) when None.
+    min_duration : int, optional
+        Shortest phase in steps; one window when None.
+    penalty : float
+        Multiplies the code length ``β`` of a change point: 1 is the minimum description
+        length; above 1 fewer change points, below 1 more (0 keeps every state switch
+        that lasts ``min_duration``).
+    latent_dim : int
+        Size of the autoencoder's embedding ``f(x)``.
+    hidden_dim : int
+        Size of each direction of the GRU's hidden state.
+    manifold_weight : float
+        ``λ`` of eq. (1).
+    epochs : int
+        Passes over the training windows (autoencoder) and, as many, over the training
+        sub-sequences (RNN).
+    device : str
+        Torch device for training and inference, e.g. ``"cpu"`` or ``"cuda"`` (falls back
+        to the CPU with a warning when CUDA is not available).
+    verbose : bool
+        Show a progress bar on stderr while training (only when stderr is a terminal).
+    random_state : None, int or RandomState
+        Seeds the subsampling, the networks' initialisation and the clustering; torch's
+        global random state is left as it was.
+
+    Attributes
+    ----------
+    labels_, change_points_, segments_, n_states_, n_recordings_
+        The common segmenter contract (see :class:`BaseSegmenter`).
+    window_ : int
+        Window length used.
+    stride_ : int
+        Step between window centres.
+    min_duration_ : int
+        Shortest phase used, in steps.
+    penalty_ : float
+        The code length of one change point used, in nats (``penalty`` times ``β``).
+    autocorrelation_time_ : float
+        ``τ``, the windows that one independent window is worth.
+    embedding_ : ndarray or list of ndarray
+        ``(n_windows, latent_dim)`` autoencoder embeddings, one row per window centre
+        (every ``stride_`` steps), per recording.
+    hidden_states_ : ndarray or list of ndarray
+        ``(n_windows, 2·hidden_dim)`` GRU states ``[h→_t, h←_t]`` at the same centres.
+    window_states_ : ndarray or list of ndarray
+        The clustering's state of every window, before the boundary criterion.
+    spectral_info_ : dict
+        What the spectral clustering returned besides the labels (eigenvalues, ...).
+    loss_history_ : dict
+        Per-epoch training losses: ``"reconstruction"``, ``"manifold"`` and ``"rnn"``.
+    """
+
+    _per_recording_attributes = ("embedding_", "hidden_states_", "window_states_")
+    _min_length = 2 * MIN_WINDOW
+
+    def __init__(
+        self,
+        n_states: int | None = None,
+        window: int | None = None,
+        min_duration: int | None = None,
+        penalty: float = 1.0,
+        latent_dim: int = 8,
+        hidden_dim: int = 32,
+        manifold_weight: float = 1.0,
+        epochs: int = 20,
+        device: str = "cpu",
+        verbose: bool = True,
+        random_state: Any = None,
+    ) -> None:
+        torch_module()  # fail at construction, naming the extra, when torch is missing
+        self.n_states = n_states
+        self.window = window
+        self.min_duration = min_duration
+        self.penalty = penalty
+        self.latent_dim = latent_dim
+        self.hidden_dim = hidden_dim
+        self.manifold_weight = manifold_weight
+        self.epochs = epochs
+        self.device = device
+        self.verbose = verbose
+        self.random_state = random_state
+
+    def _check_params(self, t_min: int) -> dict[str, Any]:
+        p = {name: check(getattr(self, name), name) for name, check in _PARAMETERS.items()}
+        if p["window"] is not None and p["window"] > t_min // 2:
+            raise ValidationError(f"window must be at most half the shortest recording ({t_min // 2} steps), got {p['window']}")
+        return p
+
+    def _resolve_device(self, name: str) -> Any:
+        torch = torch_module()
+        try:
+            device = torch.device(name)
+        except (RuntimeError, TypeError) as exc:
+            raise ValidationError(f"device must be a torch device name such as 'cpu' or 'cuda', got {name!r}") from exc
+        if device.type == "cuda" and not torch.cuda.is_available():
+            warnings.warn("device='cuda' was requested but CUDA is not available; using the CPU", RuntimeWarning, stacklevel=4)
+            device = torch.device("cpu")
+        return device
+
+    # ------------------------------------------------------------------ fit
+    def _fit_labels(self, recordings: list[np.ndarray]) -> list[np.ndarray]:
+        p = self._check_params(min(r.shape[0] for r in recordings))
+        device = self._resolve_device(p["device"])
+        rng = check_random_state(self.random_state)
+        scaled = _z_scored(recordings)
+        if all(np.ptp(x, axis=0).max() == 0.0 for x in scaled):  # no variation: one phase
+            return self._constant(recordings)
+        windows = self._windows(scaled, p)
+        hidden = self._learn(windows, p, device, rng)
+        states = self._states(scaled, hidden, p, rng)
+        return self._boundaries(states, [r.shape[0] for r in recordings], p)
+
+    def _constant(self, recordings: list[np.ndarray]) -> list[np.ndarray]:
+        """A recording without variation is one phase; nothing is learned from it."""
+        self.window_, self.stride_, self.min_duration_ = MIN_WINDOW, 1, MIN_WINDOW
+        self.penalty_, self.autocorrelation_time_ = 0.0, 1.0
+        self.embedding_ = self.hidden_states_ = [np.zeros((r.shape[0], 0)) for r in recordings]
+        self.window_states_ = [np.zeros(r.shape[0], dtype=np.intp) for r in recordings]
+        self.spectral_info_, self.loss_history_ = {}, {"reconstruction": [], "manifold": [], "rnn": []}
+        return [np.zeros(r.shape[0], dtype=np.intp) for r in recordings]
+
+    def _windows(self, scaled: list[np.ndarray], p: dict[str, Any]) -> list[Windows]:
+        """Stage 1: the window from the signal's period, the stride, the windows."""
+        if p["window"] is not None:
+            window = p["window"]
+        else:
+            period = dominant_period(scaled)
+            window = MIN_WINDOW if period is None else max(MIN_WINDOW, int(round(period)))
+            window = min(window, min(x.shape[0] for x in scaled) // 2)
+        self.window_, self.stride_ = window, max(1, int(round(window / 5)))
+        self.min_duration_ = window if p["min_duration"] is None else p["min_duration"]
+        return [Windows(x, window, self.stride_) for x in scaled]
+
+    def _learn(self, windows: list[Windows], p: dict[str, Any], device: Any, rng: np.random.RandomState) -> list[np.ndarray]:
+        """Stage 2: autoencoder (eq. 1) embeddings, then the GRU's hidden states."""
+        torch = torch_module()
+        settings = Training(p["latent_dim"], p["hidden_dim"], p["manifold_weight"], p["epochs"], p["verbose"])
+        horizon = self._horizon()
+        previous_det, previous_threads = torch.are_deterministic_algorithms_enabled(), torch.get_num_threads()
+        torch.use_deterministic_algorithms(True, warn_only=True)
+        torch.set_num_threads(1)  # the networks are small: one thread is fastest and reproducible
+        try:
+            with torch.random.fork_rng(devices=[device] if device.type == "cuda" else []):
+                torch.manual_seed(int(rng.randint(0, 2**31 - 1)))
+                encoder, history = networks.train_autoencoder(windows, settings, device, rng)
+                embeddings = [networks.embed(encoder, w, device) for w in windows]
+                stacked = np.concatenate(embeddings)
+                mean, std = stacked.mean(axis=0), stacked.std(axis=0) + 1e-8
+                embeddings = [(e - mean) / std for e in embeddings]
+                rnn, history["rnn"] = networks.train_rnn(embeddings, horizon, settings, device, rng)
+                hidden = [networks.hidden_states(rnn, e, horizon, device) for e in embeddings]
+        finally:
+            torch.use_deterministic_algorithms(previous_det)
+            torch.set_num_threads(previous_threads)
+        self.loss_history_ = history
+        self.embedding_, self.hidden_states_ = embeddings, hidden
+        return hidden
+
+    def _horizon(self) -> int:
+        """Window centres per window length: how far apart two windows stop overlapping."""
+        return max(1, math.ceil(self.window_ / self.stride_))
+
+    def _states(
+        self, scaled: list[np.ndarray], hidden: list[np.ndarray], p: dict[str, Any], rng: np.random.RandomState
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Stage 3: eq. (2) clustering of hidden states + raw descriptors; ``(features, states)`` per recording."""
+        from scipy.ndimage import uniform_filter1d
+
+        from ..spectral import spectral_state_labels
+
+        # averaged over one window: removes the within-period oscillation of the states
+        learned = standardised_block(np.concatenate([uniform_filter1d(h, size=self._horizon(), axis=0, mode="nearest") for h in hidden]))
+        w0 = max(2, self.stride_)
+        raw = local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
+        raw = standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))
+        joint = np.concatenate([learned, raw], axis=1)
+        cluster = dict(random_state=int(rng.randint(0, 2**31 - 1)), max_landmarks=_LANDMARKS, max_states=_MAX_STATES)
+        labels, info = spectral_state_labels(joint, n_states=p["n_states"], **cluster)  # eq. (2)
+        if p["n_states"] is None:
+            n_states = _relative_eigengap(info["eigenvalues"])
+            if n_states != info["n_states"]:
+                labels, info = spectral_state_labels(joint, n_states=n_states, **cluster)
+        self.spectral_info_ = info
+        splits = np.cumsum([h.shape[0] for h in hidden])[:-1]
+        self.window_states_ = np.split(labels, splits)
+        return list(zip(np.split(joint, splits), self.window_states_))
+
+    def _boundaries(self, states: list[tuple[np.ndarray, np.ndarray]], sizes: list[int], p: dict[str, Any]) -> list[np.ndarray]:
+        """Stage 4: the minimum-description-length state path of each recording, per step."""
+        # a feature row reads 2 w steps (its window, and the averaging over one window): rows
+        # closer than that share samples, and 2 w / s rows are worth one independent row
+        self.autocorrelation_time_ = float(2 * self._horizon())
+        min_windows = max(1, math.ceil(self.min_duration_ / self.stride_))
+        paths, self.penalty_ = segment_states(
+            [f for f, _ in states], [lab for _, lab in states], self.autocorrelation_time_, p["penalty"], min_windows
+        )
+        # each step takes the state of its nearest window centre
+        return [path[np.minimum((np.arange(n) + self.stride_ // 2) // self.stride_, path.size - 1)] for path, n in zip(paths, sizes)]
+
+
+def _z_scored(recordings: list[np.ndarray]) -> list[np.ndarray]:
+    """Every channel z-scored over all recordings; a constant channel becomes 0."""
+    stacked = np.concatenate(recordings)
+    mean, scale = stacked.mean(axis=0), stacked.std(axis=0)
+    scale[scale <= 1e-12 * np.maximum(1.0, np.abs(mean))] = np.inf
+    return [(r - mean) / scale for r in recordings]
+
+
+def _relative_eigengap(eigenvalues: np.ndarray) -> int:
+    """Number of states ``K >= 2`` maximising ``λ_{K+1} / λ_K`` (1 when fewer than 3 eigenvalues)."""
+    lam = np.asarray(eigenvalues, dtype=np.float64)
+    if lam.size < 3:
+        return 1
+    ratios = lam[2:] / np.maximum(lam[1:-1], 1e-3)
+    return int(np.argmax(ratios)) + 2

@@ -1,0 +1,240 @@
+"""Window descriptors shared by the spectral and deep segmenters.
+
+* :func:`dominant_period`: the period of the recordings' strongest oscillation, where a
+  red-noise test finds one; it sets the deep segmenter's window;
+* :func:`window_features`, :func:`quadrature_amplitude` and :func:`local_descriptors`:
+  per-step level, slope, spread and phase-invariant amplitude of every channel;
+* :class:`Windows`: the resampled, phase-invariant windows the autoencoder reads;
+* :func:`standardised_block`: a feature block scaled to a total variance of 1.
+
+Every length here is in steps and comes from the signal (its period, or a window the
+caller derived from it); none is a fraction of the recording's length.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from scipy.ndimage import median_filter, uniform_filter1d
+from scipy.stats import chi2
+
+from .._validation import check_int, check_real, check_trajectory
+
+__all__ = [
+    "MIN_WINDOW",
+    "dominant_period",
+    "window_features",
+    "quadrature_amplitude",
+    "local_descriptors",
+    "standardised_block",
+    "Windows",
+]
+
+#: shortest window in steps: the fewest samples whose level, slope and spectrum mean something
+MIN_WINDOW = 8
+_RESAMPLED = 24  # points per channel and window fed to the autoencoder (at most)
+
+
+def dominant_period(recordings: list[np.ndarray], alpha: float = 0.01, smoothing: int = 2) -> float | None:
+    """Period (in steps) of the strongest oscillation that stands out from red noise, or None.
+
+    Each channel of each recording (z-scored) has its periodogram smoothed over
+    ``2 smoothing + 1`` frequency bins (a Daniell estimate) and divided by the spectrum of
+    the AR(1) process with the channel's variance and lag-one autocorrelation ``ρ``,
+    ``S0(f) = σ² (1 − ρ²) / (1 − 2ρ cos 2πf + ρ²)``: the red-noise null of Gilman, Fuglister
+    and Mitchell (1963), as Torrence and Compo (1998) use it. Averaged over the ``D``
+    channels the ratio follows ``χ²_ν / ν`` under the null, ``ν = 2 (2 smoothing + 1) D``.
+    A frequency is a periodicity where the ratio clears the ``1 − alpha / F`` quantile
+    (Bonferroni over the ``F`` frequencies tested, those above the smoothing band); the
+    period is that of the largest ratio. With several recordings, the median of the
+    periods found. A smooth motion without oscillation, or a slow one seen for fewer cycles
+    than the smoothing band resolves, has none: None.
+
+    Parameters
+    ----------
+    recordings : list of ndarray, each (T_i, D)
+    alpha : float
+        Family-wise false-alarm level of the test.
+    smoothing : int
+        Half-width of the Daniell smoothing, in frequency bins.
+
+    Returns
+    -------
+    float or None
+    """
+    alpha = check_real(alpha, "alpha", minimum=0.0, maximum=1.0, strict=True)
+    smoothing = check_int(smoothing, "smoothing", minimum=0)
+    periods = [p for p in (_red_noise_period(check_trajectory(r, "recordings"), alpha, smoothing) for r in recordings) if p]
+    return float(np.median(periods)) if periods else None
+
+
+def _red_noise_period(x: np.ndarray, alpha: float, smoothing: int) -> float | None:
+    n = x.shape[0]
+    spread = x.std(axis=0)
+    z = (x[:, spread > 0] - x[:, spread > 0].mean(axis=0)) / spread[spread > 0]
+    if z.shape[1] == 0 or n < 4:
+        return None
+    freqs = np.fft.rfftfreq(n)
+    width = 2 * smoothing + 1
+    power = uniform_filter1d(np.abs(np.fft.rfft(z, axis=0)) ** 2 / n, width, axis=0, mode="nearest")
+    rho = np.clip(np.sum(z[1:] * z[:-1], axis=0) / np.sum(z * z, axis=0), -0.999, 0.999)
+    null = (1.0 - rho**2) / (1.0 - 2.0 * rho * np.cos(2.0 * np.pi * freqs[:, None]) + rho**2)
+    ratio = (power / null).mean(axis=1)
+    tested = freqs >= (smoothing + 1) / n
+    if not np.any(tested):
+        return None
+    dof = 2 * width * z.shape[1]
+    threshold = chi2.isf(alpha / np.count_nonzero(tested), dof) / dof
+    ratio = np.where(tested, ratio, 0.0)
+    best = int(np.argmax(ratio))
+    return 1.0 / freqs[best] if ratio[best] > threshold else None
+
+
+def _moving_sums(x: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sums of ``x`` over centred windows of ``w`` steps, shrunk at the edges; also their sizes."""
+    n = x.shape[0]
+    c = np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(x, axis=0)])
+    lo = np.clip(np.arange(n) - w // 2, 0, n)
+    hi = np.clip(np.arange(n) - w // 2 + w, 0, n)
+    return c[hi] - c[lo], (hi - lo)
+
+
+def window_features(y: Any, scales: Any) -> np.ndarray:
+    """Sliding-window statistics of every channel at every scale (centred windows).
+
+    For each channel (already scaled by the caller) and window length ``w``: the local
+    level (mean), the local slope times ``w`` (the change across the window), and the
+    local amplitude (standard deviation about the local linear trend). All three are in
+    the units of the channel, so no feature is amplified beyond the signal's own scale.
+
+    Parameters
+    ----------
+    y : array-like of shape (T, D)
+    scales : sequence of int
+        Window lengths in steps.
+
+    Returns
+    -------
+    ndarray of shape (T, 3 * D * len(scales))
+    """
+    x = check_trajectory(y, "y")
+    n = x.shape[0]
+    t = np.arange(n, dtype=np.float64)[:, None]
+    out = []
+    for w in scales:
+        w = check_int(w, "scales", minimum=2)
+        s0 = _moving_sums(np.ones((n, 1)), w)[0]
+        st = _moving_sums(t, w)[0]
+        stt = _moving_sums(t * t, w)[0]
+        sy = _moving_sums(x, w)[0]
+        sty = _moving_sums(t * x, w)[0]
+        syy = _moving_sums(x * x, w)[0]
+        mean_t = st / s0
+        mean_y = sy / s0
+        var_t = np.maximum(stt / s0 - mean_t**2, 1e-12)
+        cov_ty = sty / s0 - mean_t * mean_y
+        slope = cov_ty / var_t
+        var_y = np.maximum(syy / s0 - mean_y**2, 0.0)
+        resid = np.maximum(var_y - slope * cov_ty, 0.0)
+        out += [mean_y, slope * w, np.sqrt(resid)]
+    return np.concatenate(out, axis=1)
+
+
+def running_median(a: np.ndarray, size: int) -> np.ndarray:
+    """Centred running median of every column over ``size`` steps.
+
+    Exact for ``size <= 65``; beyond, the median of block medians (blocks of
+    ``size // 16`` steps), which keeps the cost ``O(T)`` for long windows.
+    """
+    if size <= 65:
+        return median_filter(a, size=(size, 1), mode="nearest")
+    block = size // 16
+    n = a.shape[0]
+    n_blocks = -(-n // block)
+    padded = np.concatenate([a, np.repeat(a[-1:], n_blocks * block - n, axis=0)])
+    medians = np.median(padded.reshape(n_blocks, block, a.shape[1]), axis=1)
+    smoothed = median_filter(medians, size=(17, 1), mode="nearest")
+    return np.repeat(smoothed, block, axis=0)[:n]
+
+
+def quadrature_amplitude(level: np.ndarray, slope: np.ndarray) -> np.ndarray:
+    """Local amplitude ``A = sqrt(m² + (s / ω)²)`` of every channel from local level and slope.
+
+    For an oscillation ``a · sin(ωt)`` the local level is ``m ≈ a sin(ωt)`` and the slope
+    ``s ≈ a ω cos(ωt)``, so ``A ≈ |a|`` whatever the phase — a phase-invariant amplitude.
+    ``ω`` is estimated per channel, scale-free and robust to jumps, as
+    ``median|s| / median|m − median(m)|`` (the two medians agree for a sinusoid). For
+    non-oscillating channels ``A`` is a position–velocity energy in the channel's units.
+    """
+    centred = level - np.median(level, axis=0)
+    spread = np.median(np.abs(centred), axis=0)
+    rate = np.median(np.abs(slope), axis=0)
+    omega = np.where((spread > 0) & (rate > 0), rate / np.where(spread > 0, spread, 1.0), 1.0)
+    return np.sqrt(centred**2 + (slope / omega) ** 2)
+
+
+def local_descriptors(scaled: list[np.ndarray], w0: int, median_sizes: Any, scales: Any) -> list[np.ndarray]:
+    """Per-step raw-signal descriptors of each (scaled) recording.
+
+    The phase-invariant amplitude of :func:`quadrature_amplitude` (local level and slope
+    over ``w0`` steps, its frequency pooled over the recordings, so that an amplitude means
+    the same in each), running-median filtered over each of ``median_sizes`` steps (a jump
+    puts a spike ``w0`` steps wide into the local slope; a median over several times that
+    removes it, where a mean would smear it into a short false phase), then
+    :func:`window_features` at ``scales``.
+
+    Returns
+    -------
+    list of ndarray, each (T_i, D (len(median_sizes) + 3 len(scales)))
+    """
+    d = scaled[0].shape[1]
+    base = np.concatenate([window_features(x, [w0]) for x in scaled])
+    amplitude = quadrature_amplitude(base[:, :d], base[:, d : 2 * d] / w0)
+    splits = np.cumsum([x.shape[0] for x in scaled])[:-1]
+    return [
+        np.concatenate([*(running_median(a, size) for size in median_sizes), window_features(x, scales)], axis=1)
+        for x, a in zip(scaled, np.split(amplitude, splits))
+    ]
+
+
+def standardised_block(features: np.ndarray) -> np.ndarray:
+    """Columns z-scored, then divided by ``sqrt(n_columns)``: the block's total variance is 1."""
+    z = (features - features.mean(axis=0)) / (features.std(axis=0) + 1e-12)
+    return z / math.sqrt(features.shape[1])
+
+
+class Windows:
+    """Low-pass filtered, resampled windows of one scaled recording, centred every ``stride`` steps.
+
+    A window is described, per channel, by its mean level, its least-squares slope and the
+    magnitude spectrum of what remains after removing that line. The spectrum depends little
+    on where in its cycle a periodic motion is (level and slope do, over a cycle), so the
+    windows of one periodic phase lie closer to each other than to another phase's. Each window is low-pass filtered (a box of ``w / L`` samples)
+    and resampled to ``L = min(w, 24)`` points per channel, so the description's size does
+    not grow with ``w``.
+    """
+
+    def __init__(self, x: np.ndarray, window: int, stride: int) -> None:
+        self.n_points = min(window, _RESAMPLED)
+        box = max(1, int(round(window / self.n_points)))
+        self.smooth = uniform_filter1d(x, size=box, axis=0, mode="nearest") if box > 1 else x
+        # the sample nearest the middle of each of L equal parts of the window: L distinct steps
+        offsets = np.floor((np.arange(self.n_points) + 0.5) * (window / self.n_points)).astype(np.intp)
+        self.offsets = offsets - window // 2
+        self.centres = np.arange(0, x.shape[0], stride, dtype=np.intp)
+
+    def __len__(self) -> int:
+        return self.centres.size
+
+    def get(self, rows: np.ndarray) -> np.ndarray:
+        """Windows ``rows`` (indices into ``centres``) as an ``(len(rows), L·D)`` float32 array."""
+        idx = np.clip(self.centres[rows][:, None] + self.offsets[None, :], 0, self.smooth.shape[0] - 1)
+        win = self.smooth[idx]  # (n, L, D)
+        level = win.mean(axis=1)
+        ramp = np.linspace(-1.0, 1.0, win.shape[1])
+        slope = np.einsum("l,nld->nd", ramp, win) / np.sum(ramp**2)
+        detr = win - level[:, None] - slope[:, None] * ramp[None, :, None]
+        mag = np.abs(np.fft.rfft(detr, axis=1))[:, 1:] / win.shape[1]
+        return np.concatenate([level, slope, mag.reshape(len(rows), -1)], axis=1).astype(np.float32)

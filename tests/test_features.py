@@ -1,0 +1,84 @@
+"""Tests of the window descriptors shared by the segmenters."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from segpromp.exceptions import ValidationError
+from segpromp.segmentation.features import Windows, dominant_period, local_descriptors, standardised_block
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(10, 120), st.integers(0, 1000))
+def test_dominant_period_of_a_noisy_sine(period: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    t = np.arange(4000)
+    x = np.sin(2 * np.pi * t / period + rng.uniform(0, 6))[:, None] + 0.3 * rng.standard_normal((4000, 1))
+    assert dominant_period([x]) == pytest.approx(period, rel=0.05)
+
+
+def test_no_period_in_noise_or_a_smooth_motion() -> None:
+    rng = np.random.default_rng(0)
+    assert dominant_period([rng.standard_normal((3000, 3))]) is None
+    walk = np.cumsum(rng.standard_normal((3000, 2)), axis=0)  # red noise: the null itself
+    assert dominant_period([walk]) is None
+    assert dominant_period([np.zeros((500, 2))]) is None
+
+
+def test_dominant_period_does_not_depend_on_the_recording_length() -> None:
+    rng = np.random.default_rng(1)
+    t = np.arange(40000)
+    x = (np.sin(2 * np.pi * t / 37) + 0.5 * rng.standard_normal(t.size))[:, None]
+    assert dominant_period([x[:4000]]) == pytest.approx(dominant_period([x]), rel=0.03)
+
+
+def test_dominant_period_bad_input() -> None:
+    with pytest.raises(ValidationError, match="alpha"):
+        dominant_period([np.zeros((100, 1))], alpha=0.0)
+    with pytest.raises(ValidationError, match="recordings"):
+        dominant_period([np.array([1.0, np.nan, 2.0])])
+
+
+def test_local_descriptors_one_row_per_step_and_amplitude_phase_invariant() -> None:
+    t = np.arange(1000)
+    amp = np.where(t < 500, 1.0, 0.3)
+    x = (amp * np.sin(2 * np.pi * t / 100))[:, None]
+    (f,) = local_descriptors([x], 10, median_sizes=(41,), scales=(20,))
+    assert f.shape == (1000, 4)  # amplitude + level, slope, spread of one channel
+    amplitude = f[:, 0]
+    assert np.ptp(amplitude[100:400]) < 0.25 * amplitude[100:400].mean()
+    assert amplitude[100:400].mean() > 2.0 * amplitude[600:900].mean()
+
+
+def test_raw_amplitude_has_no_spike_at_a_jump() -> None:
+    # the paper's obstacle: a slow sine scaled by 0.3 over 100 steps jumps at both ends; the
+    # local slope of every window straddling a jump is huge, the amplitude must not follow it
+    t = np.arange(1000)
+    x = np.sin(2 * np.pi * t / 500) + 0.02 * np.random.RandomState(0).standard_normal(1000)
+    x[400:500] *= 0.3
+    (f,) = local_descriptors([x[:, None]], 10, median_sizes=(41,), scales=(20,))
+    amplitude = f[::10, 0]
+    plateau = np.median(np.r_[amplitude[5:35], amplitude[55:95]])
+    assert plateau == pytest.approx(1.0, abs=0.1)
+    assert amplitude[35:56].max() < 1.2 * plateau
+    assert np.median(amplitude[42:48]) == pytest.approx(0.3, abs=0.05)
+
+
+def test_windows_of_one_oscillation_are_closer_to_each_other_than_to_another() -> None:
+    t = np.arange(2000)
+    slow, fast = np.sin(2 * np.pi * t / 40)[:, None], 0.5 * np.sin(2 * np.pi * t / 10)[:, None]
+    a = Windows(slow, window=40, stride=1).get(np.arange(100, 140))  # every phase of one cycle
+    b = Windows(fast, window=40, stride=1).get(np.arange(100, 140))
+    assert a.shape == (40, 2 + 12)  # level, slope, then the magnitude spectrum of 24 points
+    a, b = a[:, 2:], b[:, 2:]  # the spectra: level and slope depend on the phase in the cycle
+    within = np.linalg.norm(a[:, None] - a[None], axis=-1).mean()
+    between = np.linalg.norm(a[:, None] - b[None], axis=-1).mean()
+    assert within < 0.5 * between
+
+
+def test_standardised_block_has_unit_total_variance() -> None:
+    x = np.random.default_rng(0).normal(5.0, [1.0, 10.0, 100.0], (500, 3))
+    assert standardised_block(x).var(axis=0).sum() == pytest.approx(1.0)

@@ -1,0 +1,89 @@
+"""The contract every segmenter keeps, checked on each of them with the same inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from segpromp.exceptions import ValidationError
+from segpromp.segmentation import PeakKMeansSegmenter, SpectralSegmenter
+from segpromp.segmentation.base import labels_to_change_points, labels_to_segments
+
+
+def _deep(**kw):
+    pytest.importorskip("torch", reason="torch (extra segpromp[deep]) is not installed")
+    from segpromp.segmentation import DeepSegmenter
+
+    return DeepSegmenter(epochs=3, latent_dim=4, hidden_dim=8, verbose=False, **kw)
+
+
+SEGMENTERS = {
+    "peaks_kmeans": lambda **kw: PeakKMeansSegmenter(**kw),
+    "spectral": lambda **kw: SpectralSegmenter(**kw),
+    "deep": _deep,
+}
+
+
+def recording(n: int = 600, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    t = np.arange(n)
+    x = np.where(t < n // 2, np.sin(2 * np.pi * t / 20), 3.0 + 0.2 * np.sin(2 * np.pi * t / 9))
+    return np.column_stack([x, 0.5 * x]) + 0.05 * rng.standard_normal((n, 2))
+
+
+@pytest.fixture(params=sorted(SEGMENTERS))
+def make(request):
+    return SEGMENTERS[request.param]
+
+
+def _check_result(seg, n: int) -> None:
+    cps = seg.change_points_
+    assert seg.labels_.shape == (n,) and np.issubdtype(seg.labels_.dtype, np.integer)
+    assert np.all(np.diff(cps) > 0) and np.all((cps > 0) & (cps < n))
+    np.testing.assert_array_equal(cps, labels_to_change_points(seg.labels_))
+    assert seg.segments_ == labels_to_segments(seg.labels_)
+    assert seg.n_states_ == np.unique(seg.labels_).size
+    assert seg.labels_[0] == 0  # states are numbered in order of appearance
+
+
+def test_fit_returns_self_and_a_consistent_result(make) -> None:
+    x = recording()
+    seg = make(random_state=0)
+    assert seg.fit(x) is seg
+    _check_result(seg, x.shape[0])
+    assert seg.n_recordings_ == 1
+
+
+def test_same_seed_same_result_and_input_untouched(make) -> None:
+    x = recording()
+    copy = x.copy()
+    a = make(random_state=4).fit(x)
+    b = make(random_state=4).fit(x)
+    np.testing.assert_array_equal(a.labels_, b.labels_)
+    np.testing.assert_array_equal(x, copy)
+
+
+def test_several_recordings_give_one_entry_each(make) -> None:
+    xs = [recording(seed=1), recording(500, seed=2)]
+    seg = make(random_state=0).fit(xs)
+    assert seg.n_recordings_ == 2 and len(seg.labels_) == 2 and len(seg.change_points_) == 2
+    assert [lab.shape[0] for lab in seg.labels_] == [600, 500]
+
+
+@pytest.mark.parametrize("constant", [np.full(200, 3.0), np.zeros((200, 3)), np.full(1000, -2.0)])
+def test_a_recording_without_variation_has_no_change_point(make, constant: np.ndarray) -> None:
+    seg = make(random_state=0).fit(constant)
+    assert seg.change_points_.size == 0 and seg.n_states_ == 1
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (np.array([1.0, np.nan, 2.0] * 20), "finite"),
+        (np.array([[]]), "X"),
+        (np.ones((3, 2, 2, 2)), "X"),
+    ],
+)
+def test_bad_input_is_refused_with_a_clear_error(make, bad, match: str) -> None:
+    with pytest.raises(ValidationError, match=match):
+        make(random_state=0).fit(bad)
