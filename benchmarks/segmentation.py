@@ -6,13 +6,17 @@ paper's Algorithm 3), ClaSP (claspy ``BinaryClaSPSegmentation()`` defaults) and 
 
 * ``paper``: the paper's trajectories (``paper_trajectory``, seeds 0..19);
 * ``grating``: the 12 real KUKA carrot-grating demonstrations (``../shared/data/grating``);
-* ``tssb``: the 40 Time Series Segmentation Benchmark series (``../shared/data/tssb``).
+* ``tssb``: the 40 Time Series Segmentation Benchmark series (``../shared/data/tssb``);
+* ``basicmotions``: the 20 BasicMotions smart-watch recordings, 6-D (``../shared/data/basicmotions``);
+* ``synthetic``: ``synthetic_task`` recordings, 7-D, of 5 000 steps (5 segments), 20 000 (10)
+  and 100 000 (32), seeds 0 and 1 each (``synthetic_100k`` alone: the 100 000-step ones).
 
 Each method sees one recording at a time; scores are the TSSB's covering and F1 (margin 1 %),
-means over the suite, and the wall-clock seconds for the whole suite. ``grating_joint``:
+means over the suite, the change points found against the true number (summed over the suite,
+so that under- and over-segmentation show), and the wall-clock seconds for the whole suite. ``grating_joint``:
 DeepSegmenter fitted on all 12 grating demonstrations at once, adjusted Rand index of its
-state labels against the true phases. ``--scale``: one 100 000-step 7-D recording through
-DeepSegmenter, time and peak memory (the process's peak resident set growth, which sees
+state labels against the true phases. ``--scale``: one 100 000-step 7-D ``synthetic_task``
+recording with 32 segments through DeepSegmenter, time and peak memory (the process's peak resident set growth, which sees
 torch's allocations too).
 
 Prints one JSON document and a Markdown table; ``--out FILE.json`` also writes the JSON
@@ -21,7 +25,7 @@ Prints one JSON document and a Markdown table; ``--out FILE.json`` also writes t
 ``--deep-seeds K`` (default 3) also runs DeepSegmenter with ``random_state`` 1 .. K-1 and
 reports the spread of its covering (the table's row is ``random_state=0``).
 
-Usage: ``python benchmarks/segmentation.py [--quick] [--scale] [--deep-seeds K] [--suites paper grating tssb] [--out FILE.json]``
+Usage: ``python benchmarks/segmentation.py [--quick] [--scale] [--deep-seeds K] [--suites paper grating tssb basicmotions synthetic] [--methods ...] [--out FILE.json]``
 """
 
 from __future__ import annotations
@@ -41,7 +45,8 @@ import segpromp as sp
 from segpromp.datasets import real
 from segpromp.segmentation.metrics import adjusted_rand, covering, f1_score
 
-SUITES = ("paper", "grating", "tssb")
+SUITES = ("paper", "grating", "tssb", "basicmotions", "synthetic")
+SYNTHETIC = ((5_000, 5), (20_000, 10), (100_000, 32))
 METHODS = ("deep", "spectral", "peaks_kmeans", "clasp", "ruptures_rbf")
 
 
@@ -67,6 +72,18 @@ def load_suite(name: str, quick: bool) -> list[tuple[str, np.ndarray, np.ndarray
         if quick:
             series = series[::8]
         return [(s.name, s.series[:, None], s.change_points) for s in series]
+    if name == "basicmotions":
+        recordings = real.load_basicmotions()
+        if quick:
+            recordings = recordings[::4]
+        return [(r.name, r.y, r.change_points) for r in recordings]
+    if name == "synthetic":
+        out = []
+        for n_steps, n_segments in SYNTHETIC[:2] if quick else SYNTHETIC:
+            for seed in range(1 if quick else 2):
+                y, truth = sp.datasets.synthetic_task(n_steps, n_segments, n_dims=7, random_state=seed)
+                out.append((f"T{n_steps}_seed{seed}", y, truth.change_points))
+        return out
     raise ValueError(f"unknown suite {name!r}")
 
 
@@ -105,7 +122,7 @@ def method_runner(name: str, seed: int = 0) -> Callable[[np.ndarray], np.ndarray
 
 def run_suite(method: str, items: list[tuple[str, np.ndarray, np.ndarray]], seed: int = 0) -> dict[str, Any]:
     runner = method_runner(method, seed)
-    covers, f1s, per_item = [], [], {}
+    covers, f1s, per_item, found, true = [], [], {}, 0, 0
     start = time.perf_counter()
     for name, x, true_cps in items:
         pred = np.asarray(runner(x), dtype=np.intp)
@@ -114,11 +131,14 @@ def run_suite(method: str, items: list[tuple[str, np.ndarray, np.ndarray]], seed
         c, f = covering(true_cps, pred, n), f1_score(true_cps, pred, n)
         covers.append(c)
         f1s.append(f)
-        per_item[name] = {"covering": round(c, 4), "f1": round(f, 4), "n_predicted": int(pred.size)}
+        found, true = found + int(pred.size), true + int(np.size(true_cps))
+        per_item[name] = {"covering": round(c, 4), "f1": round(f, 4), "n_predicted": int(pred.size), "n_true": int(np.size(true_cps))}
     seconds = time.perf_counter() - start
     return {
         "covering": float(np.mean(covers)),
         "f1": float(np.mean(f1s)),
+        "found": found,
+        "true": true,
         "seconds": seconds,
         "per_recording": per_item,
     }
@@ -153,15 +173,9 @@ def _memory_bytes(field: str) -> int:
 
 
 def scale_check(n_steps: int = 100_000) -> dict[str, Any]:
-    """One long 7-D recording of repeated, noisy phases through DeepSegmenter."""
-    rng = np.random.default_rng(0)
-    t = np.arange(n_steps)
-    phase = (t // 10_000) % 4  # 10 segments of 4 recurring states
-    freq = np.array([0.01, 0.03, 0.02, 0.05])[phase]
-    amp = np.array([1.0, 0.5, 2.0, 1.0])[phase]
-    base = amp * np.sin(2 * np.pi * np.cumsum(freq))
-    x = base[:, None] * rng.uniform(0.5, 1.5, 7)[None, :] + 0.1 * rng.standard_normal((n_steps, 7))
-    true_cps = np.flatnonzero(np.diff(phase)) + 1
+    """One long 7-D ``synthetic_task`` recording of 32 phases through DeepSegmenter."""
+    x, truth = sp.datasets.synthetic_task(n_steps, n_segments=32, n_dims=7, random_state=0)
+    true_cps = truth.change_points
     rss_before = _memory_bytes("VmRSS")
     start = time.perf_counter()
     seg = sp.DeepSegmenter(random_state=0, verbose=False).fit(x)
@@ -173,20 +187,25 @@ def scale_check(n_steps: int = 100_000) -> dict[str, Any]:
         "peak_rss_growth_mb": (_memory_bytes("VmHWM") - rss_before) / 2**20,
         "peak_rss_mb": _memory_bytes("VmHWM") / 2**20,
         "covering": covering(true_cps, seg.change_points_, n_steps),
+        "found": int(seg.change_points_.size),
+        "true": int(true_cps.size),
         "targets": {"seconds": 120, "peak_mb": 2048},
     }
 
 
 def markdown(results: dict[str, Any]) -> str:
     suites = [s for s in SUITES if s in results["suites"]]
-    head = "| method | " + " | ".join(f"{s} covering | {s} F1 | {s} s" for s in suites) + " |"
-    sep = "|---|" + "---|---|---|" * len(suites)
+    head = "| method | " + " | ".join(f"{s} covering | {s} F1 | {s} found/true | {s} s" for s in suites) + " |"
+    sep = "|---|" + "---|---|---|---|" * len(suites)
     rows = [head, sep]
     for method in [m for m in METHODS if any(m in results["suites"][s] for s in suites)]:
         cells = []
         for s in suites:
             r = results["suites"][s].get(method)
-            cells.append("—|—|—" if r is None else f"{r['covering']:.3f} | {r['f1']:.3f} | {r['seconds']:.1f}")
+            cells.append(
+                "—|—|—|—" if r is None
+                else f"{r['covering']:.3f} | {r['f1']:.3f} | {r['found']}/{r['true']} | {r['seconds']:.1f}"
+            )
         rows.append(f"| {method} | " + " | ".join(cells) + " |")
     spreads = [
         f"{s} {r['deep_seeds']['mean']:.3f} ({r['deep_seeds']['min']:.3f}-{r['deep_seeds']['max']:.3f})"
@@ -207,7 +226,8 @@ def markdown(results: dict[str, Any]) -> str:
         s = results["scale"]
         rows.append(
             f"Scale: {s['n_steps']} x {s['n_dims']} in {s['seconds']:.1f} s, peak RSS growth "
-            f"{s['peak_rss_growth_mb']:.0f} MB (peak RSS {s['peak_rss_mb']:.0f} MB), covering {s['covering']:.3f}"
+            f"{s['peak_rss_growth_mb']:.0f} MB (peak RSS {s['peak_rss_mb']:.0f} MB), covering {s['covering']:.3f}, "
+            f"change points found/true {s['found']}/{s['true']}"
         )
     return "\n".join(rows)
 
