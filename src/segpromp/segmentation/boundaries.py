@@ -11,9 +11,9 @@ recording, every run at least ``m`` windows long, and its description length is
     DL(s) = Σ_t ½ (x_t − μ_{s_t})ᵀ Σ⁻¹ (x_t − μ_{s_t}) / τ  +  β · (number of switches),
 
 the data's code length under the states plus that of the change points (two-part MDL,
-Rissanen 1978). ``τ`` is the integrated autocorrelation time of the within-state
-residuals: overlapping windows, and a recurrent network's memory, make neighbouring
-windows alike, and ``n / τ`` is the number of independent windows they are worth.
+Rissanen 1978). ``τ`` is the number of windows that one independent window is worth:
+overlapping windows share samples, so neighbouring windows are alike (the caller knows how
+many rows read the same samples; the deep segmenter passes ``2 w / s``).
 ``β = log(n / τ) + log(K − 1)`` nats is the code length of one change point: where it is
 among the ``n / τ`` independent positions and which of the ``K − 1`` other states follows.
 The path of least description length is found exactly, by dynamic programming over
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_finite_array, check_int, check_real
+from .._validation import check_int, check_real
 from ..exceptions import ValidationError
 
 __all__ = ["segment_states", "state_costs", "change_point_penalty", "minimum_description_path"]
@@ -113,8 +113,8 @@ def minimum_description_path(costs: Any, penalty: float, min_length: int) -> np.
         extend = best[t - 1] + c[t - 1]
         before = best[t - m]
         order = np.argsort(before)[:2]
-        # the cheapest other state to switch from, for every state j
-        source = np.where(states == order[0], order[1] if k > 1 else order[0], order[0])
+        # the cheapest other state to switch from, for every state j (k >= 2 here)
+        source = np.where(states == order[0], order[1], order[0])
         switch = before[source] + penalty + (prefix[t] - prefix[t - m])
         take = switch < extend
         best[t] = np.where(take, switch, extend)
