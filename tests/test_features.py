@@ -17,7 +17,8 @@ def test_dominant_period_of_a_noisy_sine(period: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
     t = np.arange(4000)
     x = np.sin(2 * np.pi * t / period + rng.uniform(0, 6))[:, None] + 0.3 * rng.standard_normal((4000, 1))
-    assert dominant_period([x]) == pytest.approx(period, rel=0.05)
+    # resolved to within the smoothing band: 2 smoothing + 1 bins of 1 / T cycles per step
+    assert abs(1.0 / dominant_period([x]) - 1.0 / period) <= 2.5 / 4000
 
 
 def test_no_period_in_noise_or_a_smooth_motion() -> None:

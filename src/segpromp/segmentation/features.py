@@ -48,7 +48,8 @@ def dominant_period(recordings: list[np.ndarray], alpha: float = 0.01, smoothing
     channels the ratio follows ``χ²_ν / ν`` under the null, ``ν = 2 (2 smoothing + 1) D``.
     A frequency is a periodicity where the ratio clears the ``1 − alpha / F`` quantile
     (Bonferroni over the ``F`` frequencies tested, those above the smoothing band); the
-    period is that of the largest ratio. With several recordings, the median of the
+    period is that of the largest ratio, resolved to within the smoothing band (its frequency
+    to within ``(smoothing + 0.5) / T``). With several recordings, the median of the
     periods found. A smooth motion without oscillation, or a slow one seen for fewer cycles
     than the smoothing band resolves, has none: None.
 
