@@ -78,7 +78,7 @@ def context(n_train: int, n_test: int) -> dict[str, Any]:
         start = time.perf_counter()
         for ci, clean, noisy in zip(c_test, clean_test, noisy_test):
             prediction = model.predict(ci)
-            mean, std = prediction.mean(100), np.sqrt(prediction.var(100, noise=True))
+            mean, std = prediction.mean(sp.phase_grid(100)), np.sqrt(prediction.var(sp.phase_grid(100), noise=True))
             errors.append(float(np.sqrt(np.mean((mean - clean) ** 2))))
             covered.append(float(np.mean(np.abs(noisy - mean) <= 2 * std)))
         out[method] = {
@@ -143,7 +143,7 @@ def latency(n_updates: int, n_peer: int) -> dict[str, Any]:
     z = np.linspace(0.0, 1.0, 200)
     Y = np.sin(2 * np.pi * z[None, :, None] * (1 + 0.2 * rng.normal(size=(50, 1, n_dims)))) + 0.01 * rng.normal(size=(50, 200, n_dims))
     promp = sp.ProMP(n_basis=n_basis).fit(Y)
-    observations = promp.sample(1, 1000, random_state=1)[0]
+    observations = promp.sample(1, sp.phase_grid(1000), random_state=1)[0]
     phases = np.linspace(0.0, 1.0, 1000)
 
     def timed_updates(adapter: sp.OnlineAdapter, count: int) -> np.ndarray:

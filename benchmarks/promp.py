@@ -82,7 +82,7 @@ def speed(repeat: int) -> dict[str, Any]:
 
     def ours_condition() -> Any:
         conditioned = ours.condition(z_via, via)
-        return conditioned.mean(n_steps), conditioned.var(n_steps)
+        return conditioned.mean(sp.phase_grid(n_steps)), conditioned.var(sp.phase_grid(n_steps))
 
     progress("condition + mean + var: movement_primitives")
     peer_cond_s = best_time(peer_condition, max(1, repeat // 2))
@@ -112,8 +112,8 @@ def scale(n_demos: int, n_steps: int) -> dict[str, Any]:
     def run() -> None:
         model = sp.ProMP(n_basis=20).fit(Y)
         conditioned = model.condition([0.0, 1.0], Y[0, [0, -1]])
-        conditioned.mean(n_steps)
-        conditioned.var(n_steps)
+        conditioned.mean(sp.phase_grid(n_steps))
+        conditioned.var(sp.phase_grid(n_steps))
 
     sp.ProMP  # noqa: B018 - import the module (and scikit-learn) before the clock starts
     seconds = best_time(run, 3)

@@ -34,6 +34,6 @@ demos2d, times = sp.datasets.load_lasa("Angle")
 model2d = sp.ProMP(n_basis=20).fit(demos2d, t=times)
 center = model2d.mean(np.array([0.5]))[0]
 adapted = sp.avoid_obstacles(model2d, centers=[center], radii=[3.0])
-print("closest approach after avoidance:", np.linalg.norm(adapted.mean(200) - center, axis=1).min().round(3), "(radius 3.0)")
+print("closest approach after avoidance:", np.linalg.norm(adapted.mean(sp.phase_grid(200)) - center, axis=1).min().round(3), "(radius 3.0)")
 fig = sp.plotting.plot_avoidance(model2d, adapted, [center], [3.0])
 print("wrote", sp.plotting.save_figure(fig, "results/examples/avoidance.png"))

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import segpromp as sp
 from segpromp import InfeasibleError, OnlineAdapter, ProMP, avoid_obstacles
 from segpromp.exceptions import ValidationError
 
@@ -63,8 +64,8 @@ def test_partial_observations_equal_conditioning_on_those_dims(promp3) -> None:
 def test_default_obs_var_is_the_model_noise(promp3) -> None:
     adapter = OnlineAdapter(promp3).update(0.5, [1.0, 0.0, -1.0])
     batch = promp3.condition(0.5, [1.0, 0.0, -1.0], var=promp3.noise_var_[None, :])
-    np.testing.assert_allclose(adapter.mean(20), batch.mean(20), atol=1e-10)
-    np.testing.assert_allclose(adapter.var(20), batch.var(20), atol=1e-10)
+    np.testing.assert_allclose(adapter.mean(sp.phase_grid(20)), batch.mean(sp.phase_grid(20)), atol=1e-10)
+    np.testing.assert_allclose(adapter.var(sp.phase_grid(20)), batch.var(sp.phase_grid(20)), atol=1e-10)
 
 
 def test_prior_is_never_modified_and_reset_restores_it(promp3) -> None:
@@ -87,7 +88,7 @@ def test_observing_reduces_variance_near_the_observation(promp3) -> None:
 
 def test_phase_estimation_recovers_the_speed() -> None:
     promp = ProMP(n_basis=12).fit(_demos(20, 200, 2, 2))
-    truth = promp.mean(400) + 0.02 * np.random.RandomState(5).normal(size=(400, 2))
+    truth = promp.mean(sp.phase_grid(400)) + 0.02 * np.random.RandomState(5).normal(size=(400, 2))
     speed, duration = 1.5, 2.0
     times = np.linspace(0.0, duration / speed, 400)  # the whole movement, 1.5x faster
     assumed = OnlineAdapter(promp, obs_var=1e-3)
@@ -119,7 +120,9 @@ def test_phase_estimation_with_one_speed_equals_plain_updates(promp3) -> None:
     [
         (0.5, [np.nan, 0.0, 0.0], None, "finite"),
         (1.5, [0.0, 0.0, 0.0], None, r"\[0, 1\]"),
-        (float("nan"), [0.0, 0.0, 0.0], None, r"\[0, 1\]"),
+        (float("nan"), [0.0, 0.0, 0.0], None, "finite"),
+        (0.5 + 0j, [0.0, 0.0, 0.0], None, "real number"),
+        (0.5, [0.0, 0.0, 1j], None, "complex"),
         ("x", [0.0, 0.0, 0.0], None, "real number"),
         (0.5, ["a", "b", "c"], None, "numeric"),
         (0.5, [0.0, 0.0], None, "3 value"),
@@ -162,7 +165,7 @@ def test_negative_time_with_phase_estimation(promp3) -> None:
 
 
 # ------------------------------------------------------------------ avoid_obstacles
-def _clearance(promp: ProMP, centers, radii, margin, z=200) -> float:
+def _clearance(promp: ProMP, centers, radii, margin, z=sp.phase_grid(200)) -> float:
     c = np.atleast_2d(centers)
     p = promp.mean(z)[:, : c.shape[1]]
     return float((np.linalg.norm(p[:, None] - c[None], axis=2) - (np.asarray(radii) + margin)).min())
@@ -219,10 +222,10 @@ def test_one_dimensional_interval_around_a_pinned_point_is_infeasible() -> None:
 def test_random_obstacles_are_cleared_or_reported(promp2d, centers, radii, margin) -> None:
     radii = radii[: len(centers)]
     try:
-        adapted = avoid_obstacles(promp2d, centers, radii, margin=margin, z=100)
+        adapted = avoid_obstacles(promp2d, centers, radii, margin=margin, z=sp.phase_grid(100))
     except InfeasibleError:
         return
-    assert _clearance(adapted, centers, radii, margin, z=100) >= 0
+    assert _clearance(adapted, centers, radii, margin, z=sp.phase_grid(100)) >= 0
 
 
 def test_avoidance_does_not_modify_inputs(promp2d) -> None:

@@ -31,7 +31,7 @@ def test_paper_basis_rejects_bad_input() -> None:
 
 @given(st.integers(1, 30), st.integers(2, 200))
 def test_normalized_basis_is_partition_of_unity(n_basis: int, n_steps: int) -> None:
-    values = sp.GaussianBasis(n_basis)(n_steps)
+    values = sp.GaussianBasis(n_basis)(sp.phase_grid(n_steps))
     assert values.shape == (n_steps, n_basis)
     np.testing.assert_allclose(values.sum(axis=1), 1.0, atol=1e-12)
     assert np.all(values >= 0)

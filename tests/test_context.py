@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from sklearn.gaussian_process import GaussianProcessRegressor
 
+import segpromp as sp
 from segpromp import ContextualProMP, ProMP
 from segpromp.exceptions import ValidationError
 
@@ -55,8 +56,8 @@ def test_gp_hyperparameters_maximise_the_marginal_likelihood(gp_model) -> None:
 
 
 def test_gp_band_widens_far_from_training_contexts(gp_model) -> None:
-    inside = gp_model.predict([0.5]).var(50).mean()
-    outside = gp_model.predict([4.0]).var(50).mean()
+    inside = gp_model.predict([0.5]).var(sp.phase_grid(50)).mean()
+    outside = gp_model.predict([4.0]).var(sp.phase_grid(50)).mean()
     assert outside > 2 * inside
 
 
@@ -66,8 +67,8 @@ def test_gp_beats_linear_on_a_nonlinear_task(task, gp_model) -> None:
     c_test, clean_test, _ = _task(10, 1)
     err = {"gp": [], "linear": []}
     for ci, truth in zip(c_test, clean_test):
-        err["gp"].append(np.sqrt(np.mean((gp_model.predict(ci).mean(60) - truth) ** 2)))
-        err["linear"].append(np.sqrt(np.mean((linear.predict(ci).mean(60) - truth) ** 2)))
+        err["gp"].append(np.sqrt(np.mean((gp_model.predict(ci).mean(sp.phase_grid(60)) - truth) ** 2)))
+        err["linear"].append(np.sqrt(np.mean((linear.predict(ci).mean(sp.phase_grid(60)) - truth) ** 2)))
     assert np.mean(err["gp"]) < 0.5 * np.mean(err["linear"])
 
 
@@ -76,7 +77,7 @@ def test_prediction_is_a_promp_with_a_valid_covariance(gp_model) -> None:
     assert isinstance(p, ProMP)
     assert np.all(np.linalg.eigvalsh(p.weight_cov_) > 0)
     np.testing.assert_array_equal(p.noise_var_, gp_model.promp_.noise_var_)
-    assert p.sample(3, 20, random_state=0, noise=True).shape == (3, 20, 2)
+    assert p.sample(3, sp.phase_grid(20), random_state=0, noise=True).shape == (3, 20, 2)
 
 
 def test_linear_equals_schur_complement(task) -> None:
@@ -114,7 +115,7 @@ def test_two_dimensional_contexts_and_lists_of_demonstrations() -> None:
     for method in ("gp", "linear"):
         cp = ContextualProMP(n_basis=5, method=method).fit(Y, c)
         assert cp.n_contexts_ == 2 and cp.n_dims_ == 2
-        assert cp.predict([0.5, 0.5]).mean(10).shape == (10, 2)
+        assert cp.predict([0.5, 0.5]).mean(sp.phase_grid(10)).shape == (10, 2)
 
 
 @pytest.mark.parametrize(
@@ -159,7 +160,7 @@ def test_predict_before_fit() -> None:
 def test_plot_promp_of_a_prediction(gp_model) -> None:
     from segpromp.plotting import plot_promp
 
-    fig = plot_promp(gp_model.predict([0.3]), z=50, n_samples=3, noise=True)
+    fig = plot_promp(gp_model.predict([0.3]), z=sp.phase_grid(50), n_samples=3, noise=True)
     axis = fig.axes[0]
     assert len(axis.lines) == 2 + 2 * 3  # one mean per dimension, three samples each
     assert axis.get_legend() is not None

@@ -6,7 +6,7 @@ import pickle
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import multivariate_normal
 
@@ -46,7 +46,7 @@ def test_fitted_attributes_and_shapes(model: sp.ProMP) -> None:
 def test_weights_are_pseudoinverse_least_squares_dimension_major() -> None:
     Y = make_demos(n_demos=3)
     model = sp.ProMP(n_basis=6, reg=0.0).fit(Y)
-    phi = model.basis_(Y.shape[1])
+    phi = model.basis_(sp.phase_grid(Y.shape[1]))
     for i in range(3):
         expected = np.concatenate([np.linalg.pinv(phi) @ Y[i, :, d] for d in range(2)])
         np.testing.assert_allclose(model.weights_[i], expected, rtol=1e-8, atol=1e-10)
@@ -55,7 +55,7 @@ def test_weights_are_pseudoinverse_least_squares_dimension_major() -> None:
 def test_ridge_is_relative_to_gram_trace() -> None:
     Y = make_demos(n_demos=2)
     model = sp.ProMP(n_basis=6, reg=0.1).fit(Y)
-    phi = model.basis_(Y.shape[1])
+    phi = model.basis_(sp.phase_grid(Y.shape[1]))
     gram = phi.T @ phi
     lam = 0.1 * np.trace(gram) / 6
     expected = np.linalg.solve(gram + lam * np.eye(6), phi.T @ Y[0, :, 0])
@@ -105,8 +105,37 @@ def test_mean_var_cov_match_dense_formulas(model: sp.ProMP) -> None:
     np.testing.assert_allclose(np.einsum("tdd->td", model.cov(z, noise=True)), model.var(z, noise=True))
 
 
-def test_int_phase_argument_means_evenly_spaced_steps(model: sp.ProMP) -> None:
-    np.testing.assert_array_equal(model.mean(11), model.mean(np.linspace(0, 1, 11)))
+def test_phase_grid_gives_evenly_spaced_steps(model: sp.ProMP) -> None:
+    np.testing.assert_array_equal(model.mean(sp.phase_grid(11)), model.mean(np.linspace(0, 1, 11)))
+    np.testing.assert_array_equal(model.mean(), model.mean(sp.phase_grid(100)))
+
+
+_SCALAR_TYPES = [int, float, np.int64, np.int32, np.float64, np.float32]
+
+
+@given(st.sampled_from([0.0, 0.25, 0.5, 1.0]), st.sampled_from(_SCALAR_TYPES))
+@settings(max_examples=40, deadline=None)
+def test_a_scalar_is_a_phase_wherever_a_phase_is_accepted(model: sp.ProMP, value: float, kind: type) -> None:
+    if kind in (int, np.int64, np.int32) and value not in (0.0, 1.0):
+        value = round(value)
+    z = kind(value)
+    as_array = np.array([float(value)])
+    np.testing.assert_array_equal(model.mean(z), model.mean(as_array))
+    np.testing.assert_array_equal(model.var(z), model.var(as_array))
+    np.testing.assert_array_equal(model.cov(z), model.cov(as_array))
+    np.testing.assert_array_equal(model.basis_(z), model.basis_(as_array))
+    np.testing.assert_array_equal(model.basis_.derivative(z), model.basis_.derivative(as_array))
+    conditioned = model.condition(z, [1.0, -1.0], var=1e-6)
+    np.testing.assert_allclose(conditioned.mean(as_array)[0], [1.0, -1.0], atol=1e-3)
+    np.testing.assert_array_equal(conditioned.weight_mean_, model.condition(as_array, [1.0, -1.0], var=1e-6).weight_mean_)
+
+
+@given(st.integers(2, 10_000), st.sampled_from([int, np.int64]))
+@settings(max_examples=20, deadline=None)
+def test_a_step_count_where_a_phase_is_expected_is_refused_with_the_spelling(model: sp.ProMP, n: int, kind: type) -> None:
+    for query in (model.mean, model.var, model.basis_, lambda z: model.condition(z, [0.0, 0.0])):
+        with pytest.raises(sp.ValidationError, match=rf"phase_grid\({n}\)"):
+            query(kind(n))
 
 
 def test_sample_statistics_match_analytic_distribution(model: sp.ProMP) -> None:
@@ -199,8 +228,8 @@ def test_shapes_of_transform_inverse_transform_reconstruct(model: sp.ProMP) -> N
     Y = make_demos(n_demos=4)
     W = model.transform(Y)
     assert W.shape == (4, 16)
-    assert model.inverse_transform(W, 30).shape == (4, 30, 2)
-    assert model.inverse_transform(W[0], 30).shape == (30, 2)
+    assert model.inverse_transform(W, sp.phase_grid(30)).shape == (4, 30, 2)
+    assert model.inverse_transform(W[0], sp.phase_grid(30)).shape == (30, 2)
     assert model.reconstruct(Y).shape == Y.shape
     assert model.reconstruct(Y[0]).shape == Y[0].shape
     ragged = model.reconstruct([Y[0], Y[1, :35]])
@@ -251,7 +280,7 @@ def test_same_data_same_model() -> None:
 
 def test_with_distribution(model: sp.ProMP) -> None:
     new = model.with_distribution(np.zeros(16), np.eye(16))
-    np.testing.assert_array_equal(new.mean(5), np.zeros((5, 2)))
+    np.testing.assert_array_equal(new.mean(sp.phase_grid(5)), np.zeros((5, 2)))
     np.testing.assert_array_equal(new.noise_var_, model.noise_var_)
     with pytest.raises(sp.ValidationError, match="weight_cov"):
         model.with_distribution(np.zeros(16), -np.eye(16))
@@ -270,7 +299,7 @@ def test_save_load_round_trip_is_exact(n_basis: int, n_dims: int, seed: int) -> 
     assert loaded.get_params() == model.get_params()
     for name in ("weight_mean_", "weight_cov_", "noise_var_", "weights_"):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(model, name))
-    np.testing.assert_array_equal(loaded.var(9), model.var(9))
+    np.testing.assert_array_equal(loaded.var(sp.phase_grid(9)), model.var(sp.phase_grid(9)))
 
 
 def test_conditioned_model_round_trips(model: sp.ProMP, tmp_path) -> None:
@@ -358,4 +387,4 @@ def test_queries_reject_bad_input(model: sp.ProMP) -> None:
     with pytest.raises(sp.ValidationError, match="W must have 16"):
         model.inverse_transform(np.zeros((2, 5)))
     with pytest.raises(ValueError, match="not fitted"):
-        sp.ProMP().mean(10)
+        sp.ProMP().mean(sp.phase_grid(10))

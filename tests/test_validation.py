@@ -23,10 +23,13 @@ def test_check_demonstrations_forms() -> None:
 
 
 def test_check_phase() -> None:
-    np.testing.assert_array_equal(v.check_phase(3), [0.0, 0.5, 1.0])
+    np.testing.assert_array_equal(v.check_phase(v.phase_grid(3)), [0.0, 0.5, 1.0])
     np.testing.assert_array_equal(v.check_phase(0.25), [0.25])
-    with pytest.raises(ValidationError, match="z must be >= 1"):
-        v.check_phase(0)
+    np.testing.assert_array_equal(v.check_phase(None, default_steps=2), [0.0, 1.0])
+    with pytest.raises(ValidationError, match=r"phase_grid\(3\)"):
+        v.check_phase(3)
+    with pytest.raises(ValidationError, match="n_steps must be >= 1"):
+        v.phase_grid(0)
     with pytest.raises(ValidationError, match="empty"):
         v.check_phase(np.array([]))
 

@@ -18,6 +18,7 @@ __version__ = "0.1.0"
 _EXPORTS = {
     "paper_basis": "segpromp.basis",
     "GaussianBasis": "segpromp.basis",
+    "phase_grid": "segpromp.basis",
     "ProMP": "segpromp.promp",
     "ContextualProMP": "segpromp.context",
     "OnlineAdapter": "segpromp.adapt",

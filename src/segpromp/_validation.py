@@ -23,6 +23,7 @@ __all__ = [
     "check_trajectory",
     "check_recordings",
     "check_phase",
+    "phase_grid",
     "check_times",
     "check_int",
     "check_real",
@@ -74,10 +75,15 @@ def check_real(
 
 
 def check_finite_array(value: Any, name: str, ndim: int | tuple[int, ...] | None = None) -> np.ndarray:
-    """Convert to a float64 array and refuse NaN/inf, non-numeric content and wrong ranks."""
+    """Convert to a float64 array and refuse NaN/inf, complex or non-numeric content and wrong ranks."""
     try:
-        array = np.asarray(value, dtype=np.float64)
+        array = np.asarray(value)
+        if array.dtype.kind == "c":
+            raise ValidationError(f"{name} must be real, got complex values ({_describe(value)})")
+        array = array.astype(np.float64, copy=False)
     except (TypeError, ValueError) as exc:
+        if isinstance(exc, ValidationError):
+            raise
         raise ValidationError(f"{name} must be numeric, got {_describe(value)}") from exc
     if ndim is not None:
         allowed = (ndim,) if isinstance(ndim, int) else ndim
@@ -125,23 +131,37 @@ def times_to_phase(t: np.ndarray) -> np.ndarray:
     return z
 
 
-def check_phase(z: Any, name: str = "z") -> np.ndarray:
+def check_phase(z: Any, name: str = "z", default_steps: int | None = None) -> np.ndarray:
     """Return phases as a 1-D float64 array in ``[0, 1]``.
 
-    ``z`` may be an int (that many evenly spaced steps over ``[0, 1]``), a scalar or an
-    array of phases.
+    ``z`` is a phase or an array of phases; a scalar, integer or not, is one phase, so
+    ``1`` is the end of the movement. Evenly spaced steps are spelled
+    ``segpromp.phase_grid(n)``. ``None`` gives ``phase_grid(default_steps)`` where a
+    default is documented.
     """
-    if isinstance(z, Integral) and not isinstance(z, (bool, np.bool_)):
-        n = check_int(z, name, minimum=1)
-        return np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
+    if z is None and default_steps is not None:
+        return phase_grid(default_steps)
     phases = check_finite_array(z, name, ndim=(0, 1)).reshape(-1)
     if phases.size == 0:
         raise ValidationError(f"{name} must contain at least one phase, got an empty array")
     if np.any(phases < 0.0) or np.any(phases > 1.0):
+        hint = ""
+        if np.ndim(z) == 0 and isinstance(z, Integral):
+            hint = f"; for {int(z)} evenly spaced steps pass segpromp.phase_grid({int(z)})"
         raise ValidationError(
-            f"{name} must lie in [0, 1], got values from {float(phases.min())} to {float(phases.max())}"
+            f"{name} must lie in [0, 1], got values from {float(phases.min())} to {float(phases.max())}{hint}"
         )
     return phases
+
+
+def phase_grid(n_steps: int) -> np.ndarray:
+    """``n_steps`` evenly spaced phases from 0 to 1 (one step gives phase 0).
+
+    This is how a number of steps is asked for wherever a phase ``z`` is accepted:
+    ``promp.mean(phase_grid(100))``. A bare integer is a phase, never a step count.
+    """
+    n = check_int(n_steps, "n_steps", minimum=1)
+    return np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
 
 
 @dataclass(frozen=True)

@@ -181,23 +181,15 @@ class OnlineAdapter:
         -------
         self
         """
-        try:
-            z = float(z)
-        except (TypeError, ValueError) as exc:
-            raise ValidationError(f"z must be a real number, got {z!r}") from exc
-        try:
-            y = np.asarray(y, dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError) as exc:
-            raise ValidationError(f"y must be numeric, got {y!r}") from exc
+        z = check_real(z, "z")
+        y = check_finite_array(y, "y", ndim=(0, 1)).reshape(-1)
         sel = None if dims is None else check_dims(dims, self._D)
         width = self._D if sel is None else sel.size
         if y.size != width:
             raise ValidationError(f"y must have {width} value(s) (the observed dimensions), got {y.size}")
-        if not np.isfinite(y).all():
-            raise ValidationError("y must be finite, got NaN or infinite value(s)")
         if self.phase_estimation:
-            if not (z >= 0.0 and np.isfinite(z)):
-                raise ValidationError(f"z (a time, with phase_estimation) must be finite and >= 0, got {z!r}")
+            if z < 0.0:
+                raise ValidationError(f"z (a time, with phase_estimation) must be >= 0, got {z!r}")
             self._update_timed(z, y, sel)
             return self
         if not 0.0 <= z <= 1.0:
@@ -389,8 +381,8 @@ def avoid_obstacles(
         Obstacle radii (non-negative).
     margin : float
         Extra clearance (non-negative).
-    z : int or array-like, optional
-        Phases at which the clearance is enforced (default 200 evenly spaced phases).
+    z : array-like, optional
+        Phases at which the clearance is enforced (default ``phase_grid(200)``).
     max_iter : int
         Maximum number of re-linearisations.
     tol : float
@@ -422,7 +414,7 @@ def avoid_obstacles(
     margin = check_real(margin, "margin", minimum=0.0)
     max_iter = check_int(max_iter, "max_iter", minimum=1)
     tol = check_real(tol, "tol", minimum=0.0)
-    phases = check_phase(200 if z is None else z)
+    phases = check_phase(z, default_steps=200)
     n_coords = c.shape[1]
     n_sub = n_coords * n_basis
     need = r + margin

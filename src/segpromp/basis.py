@@ -6,10 +6,10 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import check_finite_array, check_int, check_phase, check_real
+from ._validation import check_finite_array, check_int, check_phase, check_real, phase_grid
 from .exceptions import ValidationError
 
-__all__ = ["GaussianBasis", "paper_basis"]
+__all__ = ["GaussianBasis", "paper_basis", "phase_grid"]
 
 
 def paper_basis(t: Any, n_basis: int = 10) -> np.ndarray:
@@ -79,7 +79,7 @@ class GaussianBasis:
         return np.exp(exponent), diff
 
     def __call__(self, z: Any) -> np.ndarray:
-        """Evaluate the basis at phases ``z`` (array or int number of steps); returns ``(T, K)``."""
+        """Evaluate the basis at phases ``z`` (a phase or an array; ``phase_grid(n)`` for n steps); returns ``(T, K)``."""
         phases = check_phase(z)
         values, _ = self._unnormalized(phases)
         if self.normalized:

@@ -13,7 +13,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, clone
 from sklearn.utils.validation import check_is_fitted
 
-from ._validation import check_int, check_recordings
+from ._validation import check_int, check_recordings, phase_grid
 from .basis import GaussianBasis
 from .exceptions import ValidationError
 from .promp import ProMP
@@ -35,7 +35,7 @@ class SegmentInstance:
 
 def _segment_rss(y: np.ndarray, n_basis: int, reg: float) -> float:
     """Residual sum of squares of a ridge least-squares fit of ``y`` ``(T, D)`` with ``n_basis`` bases."""
-    phi = GaussianBasis(n_basis)(y.shape[0])
+    phi = GaussianBasis(n_basis)(phase_grid(y.shape[0]))
     gram = phi.T @ phi
     gram[np.diag_indices_from(gram)] += reg * np.trace(gram) / n_basis
     weights = np.linalg.solve(gram, phi.T @ y)
@@ -192,7 +192,7 @@ class PrimitiveLibrary(BaseEstimator):
         rebuilt = [np.empty((length, self.n_dims_)) for length in self._lengths]
         for inst in self.instances_:
             model = self.primitives_[inst.state]
-            rebuilt[inst.recording][inst.start : inst.stop] = model.inverse_transform(inst.weights, inst.stop - inst.start)
+            rebuilt[inst.recording][inst.start : inst.stop] = model.inverse_transform(inst.weights, phase_grid(inst.stop - inst.start))
         if self._single:
             return rebuilt[0][:, 0] if self._squeeze else rebuilt[0]
         return rebuilt

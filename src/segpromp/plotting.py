@@ -165,7 +165,7 @@ def _band(ax: Any, z: np.ndarray, mean: np.ndarray, std: np.ndarray, color: Any,
 
 def plot_promp(
     promp: Any,
-    z: Any = 200,
+    z: Any = None,
     n_samples: int = 0,
     noise: bool = False,
     ax: Any = None,
@@ -179,7 +179,7 @@ def plot_promp(
     from ._validation import check_phase
 
     fig, ax = _new_axes(ax)
-    phases = check_phase(z)
+    phases = check_phase(z, default_steps=200)
     mean, std = promp.mean(phases), np.sqrt(promp.var(phases, noise=noise))
     samples = promp.sample(n_samples, phases, random_state=random_state, noise=noise) if n_samples else None
     for d in range(mean.shape[1]):
@@ -276,7 +276,7 @@ def plot_avoidance(
     centers: Any,
     radii: Any,
     margin: float = 0.0,
-    z: Any = 200,
+    z: Any = None,
     ax: Any = None,
 ) -> Any:
     """Obstacle avoidance: original and adapted mean with their ±2σ bands, and the obstacles.
@@ -289,7 +289,7 @@ def plot_avoidance(
     fig, ax = _new_axes(ax, figsize=(6, 5))
     from matplotlib.patches import Circle, Ellipse
 
-    phases = check_phase(z)
+    phases = check_phase(z, default_steps=200)
     c = np.atleast_2d(np.asarray(centers, dtype=float))
     r = np.broadcast_to(np.asarray(radii, dtype=float), (c.shape[0],))
     models = [(original, "0.4", "original"), (adapted, "C1", "adapted")]
@@ -332,14 +332,14 @@ def plot_conditioning(
     phases: list[Any] | None = None,
     via_z: Any = None,
     via_y: Any = None,
-    z: Any = 200,
+    z: Any = None,
     names: list[str] | None = None,
 ) -> Any:
     """Prior and conditioned ProMP, one panel per dimension: demonstrations, both ±2σ bands, via-points."""
     from ._validation import check_phase
 
     plt = _pyplot()
-    phase = check_phase(z)
+    phase = check_phase(z, default_steps=200)
     n_dims = prior.n_dims_
     fig, axes = plt.subplots(n_dims, 1, figsize=(9, 2.8 * n_dims), sharex=True, squeeze=False)
     prior_mean, prior_std = prior.mean(phase), np.sqrt(prior.var(phase))

@@ -276,26 +276,29 @@ class ProMP(BaseEstimator):
         k = self.basis_.n_basis
         return self.weight_cov_.reshape(self.n_dims_, k, self.n_dims_, k)
 
-    def mean(self, z: Any = 100) -> np.ndarray:
-        """Mean trajectory ``Φ μ_w`` at phases ``z`` (array, or int number of steps); returns ``(T, D)``."""
+    def mean(self, z: Any = None) -> np.ndarray:
+        """Mean trajectory ``Φ μ_w`` at phases ``z`` (default ``phase_grid(100)``); returns ``(T, D)``."""
         check_is_fitted(self, "weight_mean_")
-        phi = self.basis_(z)
+        phi = self.basis_(check_phase(z, default_steps=100))
         return phi @ self.weight_mean_.reshape(self.n_dims_, -1).T
 
-    def var(self, z: Any = 100, noise: bool = False) -> np.ndarray:
-        """Marginal variance per step and dimension, ``diag(Φ Σ_dd Φᵀ)`` (+ ``σ²_d`` if ``noise``); ``(T, D)``."""
+    def var(self, z: Any = None, noise: bool = False) -> np.ndarray:
+        """Marginal variance per step and dimension, ``diag(Φ Σ_dd Φᵀ)`` (+ ``σ²_d`` if ``noise``); ``(T, D)``.
+
+        ``z`` as in :meth:`mean`.
+        """
         check_is_fitted(self, "weight_mean_")
-        phi = self.basis_(z)
+        phi = self.basis_(check_phase(z, default_steps=100))
         diag_blocks = np.einsum("dkdl->dkl", self._blocks())  # (D, K, K)
         variance = np.einsum("dtl,tl->td", phi @ diag_blocks, phi)
         if noise:
             variance = variance + self.noise_var_
         return np.maximum(variance, 0.0)
 
-    def cov(self, z: Any = 100, noise: bool = False) -> np.ndarray:
+    def cov(self, z: Any = None, noise: bool = False) -> np.ndarray:
         """Covariance between dimensions at each step, ``φ(z)ᵀ Σ_de φ(z)``; returns ``(T, D, D)``."""
         check_is_fitted(self, "weight_mean_")
-        phi = self.basis_(z)
+        phi = self.basis_(check_phase(z, default_steps=100))
         blocks = self._blocks()
         out = np.empty((phi.shape[0], self.n_dims_, self.n_dims_))
         for d in range(self.n_dims_):
@@ -305,12 +308,12 @@ class ProMP(BaseEstimator):
             out[:, np.arange(self.n_dims_), np.arange(self.n_dims_)] += self.noise_var_
         return out
 
-    def sample(self, n: int, z: Any = 100, random_state: Any = None, noise: bool = False) -> np.ndarray:
+    def sample(self, n: int, z: Any = None, random_state: Any = None, noise: bool = False) -> np.ndarray:
         """Draw ``n`` trajectories ``Φ w`` with ``w ~ N(μ_w, Σ_w)`` (+ ``ε`` if ``noise``); ``(n, T, D)``."""
         check_is_fitted(self, "weight_mean_")
         n = check_int(n, "n", minimum=1)
         rng = check_random_state(random_state)
-        phi = self.basis_(z)
+        phi = self.basis_(check_phase(z, default_steps=100))
         draws = self.weight_mean_ + rng.standard_normal((n, self.weight_mean_.shape[0])) @ _psd_sqrt(self.weight_cov_).T
         samples = (draws.reshape(n, self.n_dims_, -1) @ phi.T).transpose(0, 2, 1)
         if noise:
@@ -397,14 +400,14 @@ class ProMP(BaseEstimator):
         demos = check_demonstrations(Y, t, n_dims=self.n_dims_)
         return self._demo_weights(demos, self.basis_)[0].reshape(demos.n_demos, -1)
 
-    def inverse_transform(self, W: Any, z: Any = 100) -> np.ndarray:
+    def inverse_transform(self, W: Any, z: Any = None) -> np.ndarray:
         """Trajectories ``Φ w`` of weights ``W`` ``(N, D*K)`` at phases ``z``; ``(N, T, D)`` (``(T, D)`` for 1-D ``W``)."""
         check_is_fitted(self, "weight_mean_")
         weights = check_finite_array(W, "W", ndim=(1, 2))
         size = self.weight_mean_.shape[0]
         if weights.shape[-1] != size:
             raise ValidationError(f"W must have {size} weights per row (D*K = {self.n_dims_}*{self.basis_.n_basis}), got {weights.shape[-1]}")
-        phi = self.basis_(z)
+        phi = self.basis_(check_phase(z, default_steps=100))
         out = (np.atleast_2d(weights).reshape(-1, self.n_dims_, self.basis_.n_basis) @ phi.T).transpose(0, 2, 1)
         return out[0] if weights.ndim == 1 else out
 
