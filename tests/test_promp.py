@@ -388,3 +388,61 @@ def test_queries_reject_bad_input(model: sp.ProMP) -> None:
         model.inverse_transform(np.zeros((2, 5)))
     with pytest.raises(ValueError, match="not fitted"):
         sp.ProMP().mean(sp.phase_grid(10))
+
+
+@given(st.floats(-12.0, 12.0), st.integers(0, 3))
+@settings(max_examples=30, deadline=None)
+def test_a_change_of_units_changes_nothing(exponent: float, seed: int) -> None:
+    """Every floor is relative: scaling the data by a scales means by a, variances by a², and
+    shifts each log-likelihood by the Jacobian term -T D log a."""
+    a = 10.0**exponent
+    t = np.linspace(0.0, 1.0, 40)
+    rng = np.random.RandomState(seed)
+    demos = np.stack([np.column_stack([np.sin(2 * np.pi * t + p), np.cos(np.pi * t) * p]) for p in rng.uniform(0, 1, 6)])
+    if seed % 2:  # noise-free, smooth demonstrations: the residual sits on the floor
+        demos = demos + 1e-3 * rng.normal(size=demos.shape)
+    base, scaled = sp.ProMP(n_basis=8).fit(demos), sp.ProMP(n_basis=8).fit(demos * a)
+    np.testing.assert_allclose(scaled.weight_mean_, a * base.weight_mean_, rtol=1e-9, atol=1e-12 * a)
+    np.testing.assert_allclose(scaled.weight_cov_, a**2 * base.weight_cov_, rtol=1e-7, atol=1e-12 * a**2)
+    np.testing.assert_allclose(scaled.noise_var_, a**2 * base.noise_var_, rtol=1e-7)
+    via = np.array([[0.3, -0.2]])
+    z = sp.phase_grid(25)
+    np.testing.assert_allclose(
+        scaled.condition(0.5, a * via, var=a**2 * 1e-4).mean(z), a * base.condition(0.5, via, var=1e-4).mean(z), rtol=1e-6, atol=1e-9 * a
+    )
+    np.testing.assert_allclose(
+        scaled.condition(0.5, a * via).mean(z), a * base.condition(0.5, via).mean(z), rtol=1e-6, atol=1e-9 * a
+    )
+    jacobian = -demos.shape[1] * demos.shape[2] * np.log(a)
+    np.testing.assert_allclose(scaled.log_likelihood(demos * a), base.log_likelihood(demos) + jacobian, rtol=1e-7, atol=1e-6)
+
+
+@given(
+    st.lists(st.sampled_from([i / 8 for i in range(9)]), min_size=1, max_size=4, unique=True),  # distinct phases
+    st.integers(0, 3),
+    st.sampled_from(["twice", "same call", "subset later"]),
+)
+@settings(max_examples=40, deadline=None)
+def test_an_exact_constraint_that_already_holds_is_accepted(model: sp.ProMP, phases: list[float], seed: int, how: str) -> None:
+    z = np.array(phases)
+    y = np.random.RandomState(seed).normal(size=(len(phases), 2))
+    once = model.condition(z, y)
+    if how == "twice":
+        again = once.condition(z, y)
+    elif how == "same call":
+        again = model.condition(np.concatenate([z, z]), np.concatenate([y, y]))
+    else:
+        again = once.condition(z[:1], y[:1])
+    scale = np.sqrt(np.diag(model.weight_cov_).max())
+    np.testing.assert_allclose(again.weight_mean_, once.weight_mean_, atol=1e-6 * scale)
+    np.testing.assert_allclose(again.mean(z), y, atol=1e-6 * scale)
+    np.testing.assert_allclose(again.var(z), 0.0, atol=1e-9 * scale**2)
+
+
+def test_an_exact_constraint_repeated_with_another_value_is_refused(model: sp.ProMP) -> None:
+    with pytest.raises(sp.ValidationError, match="contradict"):
+        model.condition([0.5, 0.5], [[1.0, 0.0], [2.0, 0.0]])
+    with pytest.raises(sp.ValidationError, match="contradict"):
+        model.condition(0.5, [1.0, 0.0]).condition(0.5, [1.5, 0.0])
+    relaxed = model.condition(0.5, [1.0, 0.0]).condition(0.5, [1.5, 0.0], var=0.1)  # a soft one may disagree
+    np.testing.assert_allclose(relaxed.mean(0.5)[0], [1.0, 0.0], atol=1e-6)

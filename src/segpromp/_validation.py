@@ -346,12 +346,13 @@ def check_variance(var: Any, n_points: int, n_dims: int, name: str = "var") -> n
 
 
 def _check_psd(cov: np.ndarray, name: str) -> np.ndarray:
-    if not np.allclose(cov, cov.T, rtol=1e-8, atol=1e-12):
+    magnitude = float(np.abs(cov).max()) if cov.size else 0.0  # tolerances relative to it: units must not matter
+    if magnitude == 0.0:
+        return cov
+    if not np.allclose(cov, cov.T, rtol=1e-8, atol=1e-12 * magnitude):
         raise ValidationError(f"{name} must be a symmetric covariance matrix")
     cov = 0.5 * (cov + cov.T)
-    if cov.size == 0:
-        return cov
-    tolerance = 1e-10 * max(1.0, float(np.abs(cov).max()))
+    tolerance = 1e-10 * magnitude
     try:  # a Cholesky factorisation is the cheap proof; the eigenvalues only explain a failure
         np.linalg.cholesky(cov + tolerance * np.eye(cov.shape[0]))
     except np.linalg.LinAlgError:

@@ -49,16 +49,34 @@ def _psd_sqrt(cov: np.ndarray) -> np.ndarray:
     return eigvec * np.sqrt(np.clip(eigval, 0.0, None))
 
 
-def _cho_factor_jittered(matrix: np.ndarray) -> tuple[np.ndarray, bool]:
-    """Cholesky factor of a symmetric PSD matrix, adding the smallest jitter that makes it succeed."""
-    scale = max(float(np.mean(np.diag(matrix))), np.finfo(float).tiny)
-    jitter = 0.0
-    for _ in range(12):
-        try:
-            return linalg.cho_factor(matrix + jitter * np.eye(matrix.shape[0]), lower=True)
-        except linalg.LinAlgError:
-            jitter = scale * 1e-12 if jitter == 0.0 else jitter * 100.0
-    raise ValidationError("the observation covariance is not positive definite even after regularisation")
+def _solve_innovation(
+    gram: np.ndarray, rhs: np.ndarray, innovation: np.ndarray, scale: float, magnitude: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``gram⁻¹ rhs`` and ``gram⁻¹ innovation`` for a symmetric PSD ``gram``, by its pseudo-inverse when singular.
+
+    A direction in which ``gram`` vanishes (relative to ``scale``, the size of the prior
+    predictive variance) is a constraint that already holds exactly: it is dropped, after
+    checking that the innovation there is zero relative to ``magnitude`` (the size of the
+    values), since conditioning cannot move a value the distribution already pins.
+    """
+    threshold = 1e-10 * scale
+    try:
+        factor = linalg.cho_factor(gram, lower=True)
+        if np.min(np.diag(factor[0])) ** 2 > threshold:
+            return linalg.cho_solve(factor, rhs), linalg.cho_solve(factor, innovation)
+    except linalg.LinAlgError:
+        pass
+    eigval, eigvec = np.linalg.eigh(gram)
+    kept = eigval > threshold
+    pinned = eigvec[:, ~kept].T @ innovation
+    if pinned.size and np.abs(pinned).max() > 1e-6 * magnitude:
+        raise ValidationError(
+            "the via-points contradict a constraint the distribution already holds exactly "
+            f"(an exact via-point repeated with another value, off by {float(np.abs(pinned).max()):.3g}); "
+            "give them a positive var or one value"
+        )
+    inverse = (eigvec[:, kept] / eigval[kept]) @ eigvec[:, kept].T
+    return inverse @ rhs, inverse @ innovation
 
 
 class ProMP(BaseEstimator):
@@ -113,8 +131,10 @@ class ProMP(BaseEstimator):
     ``N ≥ 1`` (a single demonstration gives ``ν₀ Σ₀ / (1 + ν₀)``) and tends to the sample
     covariance as ``N`` grows.
 
-    The observation noise is ``σ²_d = RSS_d / max(Σ_i T_i - N K, 1)``, floored at a tiny
-    positive value so that likelihoods stay finite for noise-free data.
+    The observation noise is ``σ²_d = RSS_d / max(Σ_i T_i - N K, 1)``, floored at ``1e-12``
+    times the mean square of dimension ``d`` so that likelihoods stay finite for noise-free
+    data. Every floor is relative to the data, so scaling the demonstrations by ``a`` scales
+    means by ``a``, variances by ``a²`` and shifts log-likelihoods by ``-T D log|a|``.
     """
 
     def __init__(
@@ -228,7 +248,8 @@ class ProMP(BaseEstimator):
             total_sq = sum(np.einsum("td,td->d", traj, traj) for traj in demos.trajectories)
         mean_sq = total_sq / n_values
         signal_var = np.maximum(mean_sq - (total / n_values) ** 2, 0.0)
-        floor = np.maximum(1e-12 * mean_sq, 1e-20)
+        # relative to the data's own scale, so that a change of units changes nothing
+        floor = np.maximum(1e-12 * mean_sq, np.finfo(float).tiny)
         noise_var = np.maximum(rss / max(n_values - n_demos * n_basis, 1), floor)
 
         flat = weights.reshape(n_demos, n_dims * n_basis)
@@ -349,7 +370,14 @@ class ProMP(BaseEstimator):
         Returns
         -------
         ProMP
-            The posterior ``μ⁺ = μ + L(y* - Ψμ)``, ``Σ⁺ = Σ - LΨΣ``, ``L = ΣΨᵀ(Σ* + ΨΣΨᵀ)⁻¹``.
+            The posterior ``μ⁺ = μ + L(y* - Ψμ)``, ``Σ⁺ = Σ - LΨΣ``, ``L = ΣΨᵀ(Σ* + ΨΣΨᵀ)⁺``.
+            The pseudo-inverse makes an exact via-point that already holds (given twice, or
+            again after an earlier conditioning) a no-op.
+
+        Raises
+        ------
+        ValidationError
+            If exact via-points contradict each other or an exact constraint already imposed.
         """
         check_is_fitted(self, "weight_mean_")
         rows, dims = self._observation(z, dims, derivative)
@@ -387,10 +415,12 @@ class ProMP(BaseEstimator):
         innov = np.einsum("mk,jkc->mjc", rows, cross.reshape(n_dims, n_basis, -1)[dims]).reshape(cross.shape[1], -1)
         predicted = (rows @ mean.reshape(n_dims, n_basis)[dims].T).reshape(-1)
         gram = obs_cov + 0.5 * (innov + innov.T)
-        factor = _cho_factor_jittered(gram)
-        gain = linalg.cho_solve(factor, cross.T).T  # L = ΣΨᵀ (Σ* + ΨΣΨᵀ)⁻¹
-        new_mean = mean + gain @ (target - predicted)
-        new_cov = cov - gain @ cross.T
+        # the prior predictive variance at the via-points sets the scale of "vanishing"
+        scale = max(float(np.diag(obs_cov).max()), float(np.sum(rows**2, axis=1).max() * np.diag(cov).max()))
+        magnitude = max(np.sqrt(scale), float(np.abs(target).max()), float(np.abs(predicted).max()))
+        solved, innovation = _solve_innovation(gram, cross.T, target - predicted, scale, magnitude)
+        new_mean = mean + cross @ innovation  # μ + L (y* - Ψμ), L = ΣΨᵀ (Σ* + ΨΣΨᵀ)⁺
+        new_cov = cov - cross @ solved
         return new_mean, 0.5 * (new_cov + new_cov.T)
 
     # -------------------------------------------------- weights and likelihood
