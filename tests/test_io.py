@@ -67,3 +67,53 @@ def test_missing_and_broken_files(tmp_path) -> None:
     np.savez(wrong, z=np.zeros(3))
     with pytest.raises(sp.DataFileError, match="'y'"):
         io.read_trajectory(wrong)
+
+
+@given(
+    arrays(np.float64, st.tuples(st.integers(2, 12), st.integers(1, 3)), elements=st.floats(-1e3, 1e3)),
+    st.booleans(),
+    st.sampled_from(["\n", "\r\n"]),
+)
+def test_a_byte_order_mark_is_not_part_of_the_header(values: np.ndarray, with_time: bool, newline: str) -> None:
+    import tempfile
+
+    names = ["t"] * with_time + [f"q{d}" for d in range(values.shape[1])]
+    table = np.column_stack([np.arange(values.shape[0]), values]) if with_time else values
+    text = newline.join([",".join(names), *(",".join(repr(float(v)) for v in row) for row in table)]) + newline
+    with tempfile.TemporaryDirectory() as folder:
+        path = f"{folder}/bom.csv"
+        with open(path, "wb") as handle:
+            handle.write(b"\xef\xbb\xbf" + text.encode())
+        read = io.read_trajectory(path)
+    np.testing.assert_array_equal(read.y, values)
+    assert read.columns == names[with_time:]
+    assert (read.t is not None) == with_time
+
+
+@given(st.binary(min_size=1, max_size=200))
+def test_a_binary_file_read_as_csv_gives_a_data_file_error(content: bytes) -> None:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = f"{folder}/blob.csv"
+        with open(path, "wb") as handle:
+            handle.write(content)
+        try:
+            io.read_trajectory(path)
+        except sp.DataFileError:
+            pass  # anything but a parsed numeric table is refused, and only this way
+
+
+def test_npy_trajectories_and_directories(tmp_path) -> None:
+    values = np.arange(12.0).reshape(6, 2)
+    np.save(tmp_path / "y.npy", values)
+    np.testing.assert_array_equal(io.read_trajectory(tmp_path / "y.npy").y, values)
+    np.save(tmp_path / "objects.npy", np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    with pytest.raises(sp.DataFileError, match="not a readable .npy"):
+        io.read_trajectory(tmp_path / "objects.npy")
+    with pytest.raises(sp.DataFileError, match="is a directory"):
+        io.read_trajectory(tmp_path)
+    with pytest.raises(sp.ModelFileError, match="is a directory"):
+        sp.ProMP.load(tmp_path)
+    with pytest.raises(sp.ModelFileError, match="not an .npz"):
+        sp.ProMP.load(tmp_path / "y.npy")

@@ -21,9 +21,8 @@ from sklearn.base import BaseEstimator
 
 from . import io
 from ._validation import check_finite_array, check_int, check_random_state, check_real
-from .basis import GaussianBasis
 from .exceptions import ModelFileError, ValidationError
-from .promp import ProMP
+from .promp import ProMP, restore_fitted
 
 __all__ = ["ContextualProMP"]
 
@@ -381,21 +380,18 @@ class ContextualProMP(BaseEstimator):
         """Read a model written by :meth:`save`; predictions are those of the saved model."""
         params, arrays = io.load_model(path, "ContextualProMP")
         try:
+            if "kernel" in params:
+                raise ValueError("a saved model has the default kernel, so its params name none")
             model = cls(**params)
             if model.method not in _METHODS:
                 raise ValueError(f"unknown method {model.method!r}")
             promp = model._promp_estimator()
-            promp.basis_ = GaussianBasis(model.n_basis, model.width, model.normalized)
-            promp.weights_ = check_finite_array(arrays["weights"], "weights", ndim=2)
-            promp.weight_mean_ = check_finite_array(arrays["weight_mean"], "weight_mean", ndim=1)
-            promp.weight_cov_ = check_finite_array(arrays["weight_cov"], "weight_cov", ndim=2)
-            promp.noise_var_ = check_finite_array(arrays["noise_var"], "noise_var", ndim=1)
-            promp.n_demos_ = int(arrays["n_demos"])
-            promp.n_dims_ = promp.noise_var_.shape[0]
+            if "weights" not in arrays:
+                raise KeyError("weights")
+            restore_fitted(promp, arrays)
             ctx = check_finite_array(arrays["contexts"], "contexts", ndim=2)
-            size = promp.n_dims_ * promp.basis_.n_basis
-            if promp.weights_.shape != (ctx.shape[0], size) or promp.weight_cov_.shape != (size, size):
-                raise ValueError("array shapes do not match")
+            if ctx.shape[0] != promp.n_demos_:
+                raise ValueError(f"contexts must have one row per demonstration ({promp.n_demos_}), got {ctx.shape[0]}")
             stored = None
             if model.method == "gp":
                 stored = (
@@ -403,6 +399,14 @@ class ContextualProMP(BaseEstimator):
                     check_finite_array(arrays["component_scale"], "component_scale", ndim=1),
                     check_finite_array(arrays["thetas"], "thetas", ndim=2),
                 )
+                n_theta = model._default_kernel(ctx.shape[1]).n_dims
+                n_kept = stored[0].shape[0]
+                expected = ((n_kept, promp.weights_.shape[1]), (n_kept,), (n_kept, n_theta))
+                if n_kept == 0 or tuple(a.shape for a in stored) != expected or np.any(stored[1] <= 0):
+                    raise ValueError(
+                        f"the GP arrays (components, component_scale, thetas) must have shapes {expected} "
+                        f"and positive scales, got {tuple(a.shape for a in stored)}"
+                    )
             return model._fit_from(promp, ctx, 0, None, stored)
         except (TypeError, KeyError, ValueError) as exc:
             raise ModelFileError(f"{str(path)!r} is a corrupted ContextualProMP file: {exc}") from exc

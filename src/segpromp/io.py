@@ -4,9 +4,9 @@ Model files are ``.npz`` archives of plain numeric arrays plus a JSON header (a 
 name, a version, the model class and its hyperparameters). They are always read with
 ``allow_pickle=False``: loading a file never executes code.
 
-Trajectory CSV files have a header row, an optional first column ``t`` and one column
-per dimension. Trajectory NPZ files hold an array ``y`` of shape ``(T, D)`` and
-optionally ``t`` of shape ``(T,)``.
+Trajectory CSV files (UTF-8, a byte-order mark allowed) have a header row, an optional
+first column ``t`` and one column per dimension. Trajectory NPZ files hold an array ``y``
+of shape ``(T, D)`` and optionally ``t`` of shape ``(T,)``; an NPY file holds ``y`` alone.
 """
 
 from __future__ import annotations
@@ -57,21 +57,37 @@ def save_model(path: str | Path, model_class: str, params: dict[str, Any], array
     for name, value in payload.items():
         if value.dtype.kind not in "biuf":
             raise ValidationError(f"model array {name!r} must be numeric, got dtype {value.dtype}")
-    payload[_HEADER_KEY] = np.array(json.dumps(header))
+    try:
+        payload[_HEADER_KEY] = np.array(json.dumps(header, default=_json_scalar))
+    except TypeError as exc:
+        raise ValidationError(f"the hyperparameters of a {model_class} must be plain numbers, strings or None to be saved: {exc}") from None
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "wb") as handle:
         np.savez(handle, **payload)
     return path
 
 
+def _json_scalar(value: Any) -> Any:
+    """numpy scalars (``np.int64(8)``, ``np.float32(0.1)``) as the Python numbers they hold."""
+    if isinstance(value, np.generic) and value.dtype.kind in "biuf":
+        return value.item()
+    raise TypeError(f"{value!r} of type {type(value).__name__} is not a number")
+
+
+def _check_file(path: Path, what: str, error: type[Exception]) -> None:
+    if path.is_dir():
+        raise error(f"{what} {str(path)!r} is a directory, expected a file")
+    if not path.is_file():
+        raise error(f"{what} {str(path)!r} does not exist")
+
+
 def _read_model_archive(path: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     path = Path(path)
-    if not path.is_file():
-        raise ModelFileError(f"model file {str(path)!r} does not exist")
+    _check_file(path, "model file", ModelFileError)
+    if not zipfile.is_zipfile(path):
+        raise ModelFileError(f"{str(path)!r} is not a segpromp model file (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as archive:
-            if not hasattr(archive, "files"):
-                raise ModelFileError(f"{str(path)!r} is not a segpromp model file (not an .npz archive)")
             if _HEADER_KEY not in archive.files:
                 raise ModelFileError(f"{str(path)!r} is not a segpromp model file (no segpromp header)")
             header = json.loads(str(archive[_HEADER_KEY]))
@@ -86,6 +102,8 @@ def _read_model_archive(path: str | Path) -> tuple[dict[str, Any], dict[str, np.
         raise ModelFileError(
             f"{str(path)!r} has model format version {header.get('version')!r}; this segpromp reads version {MODEL_VERSION}"
         )
+    if not isinstance(header.get("params", {}), dict):
+        raise ModelFileError(f"{str(path)!r} is a corrupted model file: its params must be a JSON object, got {header['params']!r:.60}")
     return header, arrays
 
 
@@ -110,31 +128,36 @@ def load_model(path: str | Path, model_class: str) -> tuple[dict[str, Any], dict
 
 
 def read_trajectory(path: str | Path) -> Trajectory:
-    """Read a trajectory from a ``.csv`` or ``.npz`` file.
+    """Read a trajectory from a ``.csv``, ``.npz`` or ``.npy`` file.
 
     A CSV file needs a header row; a first column named ``t`` (or ``time``) is taken as the
     times. Ragged rows, non-numeric or missing cells and empty files raise
     :class:`~segpromp.exceptions.DataFileError` naming the file and the line.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DataFileError(f"trajectory file {str(path)!r} does not exist")
-    if path.suffix.lower() == ".npz":
-        return _read_npz(path)
+    _check_file(path, "trajectory file", DataFileError)
+    if path.suffix.lower() in (".npz", ".npy"):
+        return _read_numpy(path)
     return _read_csv(path)
 
 
-def _read_npz(path: Path) -> Trajectory:
+def _read_numpy(path: Path) -> Trajectory:
+    """An ``.npy`` array ``y``, or an ``.npz`` archive with ``y`` and optionally ``t`` (never unpickled)."""
+    kind = path.suffix.lower()
     try:
-        with np.load(path, allow_pickle=False) as archive:
-            if "y" not in archive.files:
-                raise DataFileError(f"{str(path)!r} must hold an array named 'y', found {archive.files}")
-            y = archive["y"]
-            t = archive["t"] if "t" in archive.files else None
+        loaded = np.load(path, allow_pickle=False)
+        if isinstance(loaded, np.ndarray):
+            y, t = loaded, None
+        else:
+            with loaded as archive:
+                if "y" not in archive.files:
+                    raise DataFileError(f"{str(path)!r} must hold an array named 'y', found {archive.files}")
+                y = archive["y"]
+                t = archive["t"] if "t" in archive.files else None
     except DataFileError:
         raise
     except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise DataFileError(f"{str(path)!r} is not a readable .npz trajectory file: {exc}") from exc
+        raise DataFileError(f"{str(path)!r} is not a readable {kind} trajectory file: {exc}") from exc
     try:
         values = check_trajectory(y, name=f"{path.name}: y")
         times = None if t is None else check_times(t, values.shape[0], name=f"{path.name}: t")
@@ -159,10 +182,14 @@ def read_table(path: str | Path, min_rows: int = 1) -> tuple[list[str], np.ndarr
     ``min_rows`` data rows raise :class:`~segpromp.exceptions.DataFileError` naming the line.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DataFileError(f"file {str(path)!r} does not exist")
-    with open(path, newline="") as handle:
-        rows = [row for row in csv.reader(handle) if any(cell.strip() for cell in row)]
+    _check_file(path, "file", DataFileError)
+    try:  # utf-8-sig: a byte-order mark (as spreadsheet programs write) is not part of the first name
+        with open(path, newline="", encoding="utf-8-sig") as handle:
+            rows = [row for row in csv.reader(handle) if any(cell.strip() for cell in row)]
+    except UnicodeDecodeError as exc:
+        raise DataFileError(f"{str(path)!r} is not a UTF-8 text (CSV) file: byte {exc.start} is {exc.object[exc.start:exc.start + 1]!r}") from None
+    except csv.Error as exc:
+        raise DataFileError(f"{str(path)!r} is not a CSV file: {exc}") from None
     if not rows:
         raise DataFileError(f"{str(path)!r} is empty: expected a header row and at least {min_rows} data row(s)")
     header = [cell.strip() for cell in rows[0]]

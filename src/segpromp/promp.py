@@ -37,7 +37,7 @@ from ._validation import (
 from .basis import GaussianBasis
 from .exceptions import ModelFileError, ValidationError
 
-__all__ = ["ProMP"]
+__all__ = ["ProMP", "restore_fitted"]
 
 # Demonstrations are processed in chunks of about this many values to bound temporary memory.
 _CHUNK_VALUES = 2_000_000
@@ -159,6 +159,13 @@ class ProMP(BaseEstimator):
             raise ValidationError(f"normalized must be True or False, got {self.normalized!r}")
         return GaussianBasis(check_int(self.n_basis, "n_basis", minimum=1), self.width, self.normalized)
 
+    def _check_hyperparameters(self) -> tuple[float, float]:
+        """Check ``reg``, ``prior_strength`` and ``prior_scale``; returns the prior's strength and scale."""
+        check_real(self.reg, "reg", minimum=0.0)
+        prior_strength = check_real(self.prior_strength, "prior_strength", minimum=0.0)
+        prior_scale = check_real(self.prior_scale, "prior_scale", minimum=0.0, strict=prior_strength > 0)
+        return prior_strength, prior_scale
+
     def _ridge(self, gram: np.ndarray) -> np.ndarray:
         reg = check_real(self.reg, "reg", minimum=0.0)
         lam = reg * np.trace(gram) / gram.shape[0]
@@ -232,8 +239,7 @@ class ProMP(BaseEstimator):
         self
         """
         basis = self._make_basis()
-        prior_strength = check_real(self.prior_strength, "prior_strength", minimum=0.0)
-        prior_scale = check_real(self.prior_scale, "prior_scale", minimum=0.0, strict=prior_strength > 0)
+        prior_strength, prior_scale = self._check_hyperparameters()
         demos = check_demonstrations(Y, t)
         n_demos, n_dims, n_basis = demos.n_demos, demos.n_dims, basis.n_basis
         weights, rss = self._demo_weights(demos, basis)
@@ -499,25 +505,50 @@ class ProMP(BaseEstimator):
 
     @classmethod
     def load(cls, path: str | Path) -> "ProMP":
-        """Read a model written by :meth:`save`; the round trip is exact."""
+        """Read a model written by :meth:`save`; the round trip is exact.
+
+        The hyperparameters and arrays are checked as ``fit`` guarantees them (shapes, a
+        symmetric positive semi-definite weight covariance, positive noise variances).
+        """
         params, arrays = io.load_model(path, "ProMP")
         try:
             model = cls(**params)
-            basis = model._make_basis()
-            mean = check_finite_array(arrays["weight_mean"], "weight_mean", ndim=1)
-            cov = check_finite_array(arrays["weight_cov"], "weight_cov", ndim=2)
-            noise = check_finite_array(arrays["noise_var"], "noise_var", ndim=1)
-            n_demos = int(arrays["n_demos"])
+            restore_fitted(model, arrays)
         except (TypeError, KeyError, ValueError) as exc:
             raise ModelFileError(f"{str(path)!r} is a corrupted ProMP file: {exc}") from exc
-        if mean.shape[0] != noise.shape[0] * basis.n_basis or cov.shape != (mean.shape[0],) * 2:
-            raise ModelFileError(f"{str(path)!r} is a corrupted ProMP file: array shapes do not match")
-        model.basis_ = basis
-        model.n_dims_ = noise.shape[0]
-        model.n_demos_ = n_demos
-        model.weight_mean_ = mean
-        model.weight_cov_ = cov
-        model.noise_var_ = noise
-        if "weights" in arrays:
-            model.weights_ = check_finite_array(arrays["weights"], "weights", ndim=2)
         return model
+
+
+def restore_fitted(model: ProMP, arrays: dict[str, np.ndarray]) -> None:
+    """Set a ProMP's fitted attributes from saved arrays, refusing what ``fit`` could not have produced.
+
+    Raises ``ValueError`` (a :class:`ValidationError` or ``KeyError`` for a missing array)
+    naming what is wrong; the loaders turn it into a :class:`ModelFileError`.
+    """
+    model._check_hyperparameters()
+    basis = model._make_basis()
+    mean = check_finite_array(arrays["weight_mean"], "weight_mean", ndim=1)
+    noise = check_finite_array(arrays["noise_var"], "noise_var", ndim=1)
+    if noise.size == 0 or np.any(noise <= 0.0):
+        raise ValidationError("noise_var must hold one positive variance per dimension")
+    size = noise.shape[0] * basis.n_basis
+    if mean.shape != (size,):
+        raise ValidationError(f"weight_mean must have {size} entries (D*K), got {mean.shape[0]}")
+    cov = check_finite_array(arrays["weight_cov"], "weight_cov", ndim=2)
+    if cov.shape != (size, size):
+        raise ValidationError(f"weight_cov must have shape ({size}, {size}), got {cov.shape}")
+    cov = check_variance(cov, 1, size, name="weight_cov")
+    n_demos = check_finite_array(arrays["n_demos"], "n_demos", ndim=0)
+    if n_demos < 1 or n_demos != np.round(n_demos):
+        raise ValidationError(f"n_demos must be a positive integer, got {float(n_demos)}")
+    if "weights" in arrays:
+        weights = check_finite_array(arrays["weights"], "weights", ndim=2)
+        if weights.shape != (int(n_demos), size):
+            raise ValidationError(f"weights must have shape ({int(n_demos)}, {size}), got {weights.shape}")
+        model.weights_ = weights
+    model.basis_ = basis
+    model.n_dims_ = noise.shape[0]
+    model.n_demos_ = int(n_demos)
+    model.weight_mean_ = mean
+    model.weight_cov_ = cov
+    model.noise_var_ = noise
