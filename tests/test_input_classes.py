@@ -73,3 +73,73 @@ def test_complex_input_is_refused_never_cast(
         warnings.simplefilter("error")  # a cast with numpy's ComplexWarning fails the test
         with pytest.raises(ValidationError, match="complex"):
             call(real + 1j * imaginary)
+
+
+_JUNK = st.sampled_from(
+    ["yes", "", -1, 0, -1.5, 1e-200, 1e300, 10**7, float("nan"), float("inf"), 1 + 2j, [1, 2], {"a": 1}, True, np.int64(-3)]
+)
+
+
+def _estimators() -> dict[str, tuple[Callable[..., Any], Callable[[Any], Any]]]:
+    """Each: (the class, how to fit an instance on small data)."""
+    t = np.linspace(0.0, 1.0, 40)
+    demos = np.stack([np.column_stack([np.sin(2 * np.pi * t + p), t * p]) for p in np.linspace(0, 1, 5)])
+    contexts = np.linspace(0.0, 1.0, 5)
+    x = np.concatenate([np.sin(np.arange(150) / 5.0), 2.0 + np.sin(np.arange(150) / 2.0)])
+    return {
+        "ProMP": (sp.ProMP, lambda m: m.fit(demos)),
+        "ContextualProMP": (sp.ContextualProMP, lambda m: m.fit(demos, contexts)),
+        "PrimitiveLibrary": (sp.PrimitiveLibrary, lambda m: m.fit(x)),
+        "PeakKMeansSegmenter": (sp.PeakKMeansSegmenter, lambda m: m.fit(x)),
+        "SpectralSegmenter": (sp.SpectralSegmenter, lambda m: m.fit(x)),
+    }
+
+
+@pytest.mark.parametrize("estimator", list(_estimators()))
+@given(data=st.data())
+@settings(max_examples=40, deadline=None)
+def test_a_bad_hyperparameter_gives_a_validation_error_and_nothing_else(estimator: str, data: st.DataObject) -> None:
+    """Whatever value a hyperparameter is given, fit either works or refuses it with a ValidationError."""
+    cls, fit = _estimators()[estimator]
+    names = sorted(name for name in cls().get_params() if name not in ("segmenter", "kernel", "random_state"))
+    name = data.draw(st.sampled_from(names), label="parameter")
+    value = data.draw(_JUNK, label="value")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            fit(cls(**{name: value}))
+        except ValidationError:
+            pass
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: sp.ProMP(n_basis=41), "at most the number of steps"),
+        (lambda: sp.ProMP(n_basis=40, width=1e-200), "width must be at least"),
+        (lambda: sp.ProMP(n_basis=5, reg=-1), "reg must be >= 0"),
+        (lambda: sp.ContextualProMP(n_basis=100_000), "at most the number of steps"),
+    ],
+)
+def test_sizes_and_values_out_of_bounds_are_named(make: Callable[[], Any], match: str) -> None:
+    t = np.linspace(0.0, 1.0, 40)
+    demos = np.stack([np.sin(2 * np.pi * t + p)[:, None] for p in np.linspace(0, 1, 5)])
+    model = make()
+    with pytest.raises(ValidationError, match=match):
+        model.fit(demos, np.linspace(0, 1, 5)) if isinstance(model, sp.ContextualProMP) else model.fit(demos)
+
+
+def test_more_weights_than_a_covariance_can_hold_are_refused() -> None:
+    demos = np.zeros((2, 6000, 2)) + np.linspace(0, 1, 6000)[None, :, None]
+    with pytest.raises(ValidationError, match="at most 10000"):
+        sp.ProMP(n_basis=5001).fit(demos)
+
+
+@pytest.mark.parametrize(
+    ("params", "match"),
+    [({"reg": -1}, "reg must be >= 0"), ({"refine": "yes"}, "refine must be True or False"), ({"n_basis": 10_000}, "n_basis must be <= 300")],
+)
+def test_primitive_library_refuses_bad_values(params: dict[str, Any], match: str) -> None:
+    x = np.concatenate([np.sin(np.arange(150) / 5.0), 2.0 + np.sin(np.arange(150) / 2.0)])
+    with pytest.raises(ValidationError, match=match):
+        sp.PrimitiveLibrary(**params).fit(x)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from segpromp.exceptions import ValidationError
 from segpromp.segmentation import PeakKMeansSegmenter, SpectralSegmenter
@@ -74,6 +76,34 @@ def test_several_recordings_give_one_entry_each(make) -> None:
 def test_a_recording_without_variation_has_no_change_point(make, constant: np.ndarray) -> None:
     seg = make(random_state=0).fit(constant)
     assert seg.change_points_.size == 0 and seg.n_states_ == 1
+
+
+@given(
+    value=st.floats(-1e9, 1e9) | st.sampled_from([0.0, -0.0, 1e-300]),
+    n_steps=st.integers(16, 1500),
+    n_dims=st.integers(1, 4),
+    n_recordings=st.integers(1, 3),
+)
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_recordings_without_variation_never_have_change_points(make, value: float, n_steps: int, n_dims: int, n_recordings: int) -> None:
+    constant = [np.full((n_steps + 7 * i, n_dims), value) for i in range(n_recordings)]
+    seg = make(random_state=0).fit(constant if n_recordings > 1 else constant[0])
+    change_points = seg.change_points_ if n_recordings > 1 else [seg.change_points_]
+    assert all(cps.size == 0 for cps in change_points) and seg.n_states_ == 1
+
+
+@pytest.mark.parametrize("name", ["spectral", "deep"])
+@given(n_states=st.integers(2, 10), seed=st.integers(0, 3))
+@settings(max_examples=6, deadline=None)
+def test_a_requested_number_of_states_is_an_upper_bound_and_a_shortfall_warns(name: str, n_states: int, seed: int) -> None:
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        seg = SEGMENTERS[name](n_states=n_states, random_state=seed).fit(recording(seed=seed))
+    shortfall = [w for w in caught if "n_states_ is the number in the result" in str(w.message)]
+    assert seg.n_states_ <= n_states
+    assert bool(shortfall) == (seg.n_states_ < n_states)
 
 
 @pytest.mark.parametrize(

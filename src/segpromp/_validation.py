@@ -31,6 +31,8 @@ __all__ = [
     "check_random_state",
     "check_variance",
     "check_dims",
+    "check_labels",
+    "check_change_points",
 ]
 
 
@@ -280,6 +282,37 @@ def check_recordings(X: Any, name: str = "X", min_length: int = 2) -> tuple[list
     if len(dims) > 1:
         raise ValidationError(f"every recording in {name} must have the same number of dimensions, got {dims}")
     return recordings, single
+
+
+def check_labels(labels: Any, name: str = "labels", n_steps: int | None = None) -> np.ndarray:
+    """Per-step integer state labels as a 1-D intp array (of length ``n_steps`` when given)."""
+    array = np.asarray(labels)
+    if array.ndim != 1 or array.size == 0:
+        raise ValidationError(f"{name} must be a non-empty 1-D array of state labels, got shape {array.shape}")
+    if not np.issubdtype(array.dtype, np.integer):
+        values = check_finite_array(array, name, ndim=1)
+        if np.any(values != np.round(values)):
+            raise ValidationError(f"{name} must contain integer state labels, got dtype {array.dtype}")
+        array = values.astype(np.intp)
+    if n_steps is not None and array.size != n_steps:
+        raise ValidationError(f"{name} must have one label per time step ({n_steps}), got {array.size}")
+    return array.astype(np.intp, copy=False)
+
+
+def check_change_points(change_points: Any, n: int, name: str = "change_points") -> np.ndarray:
+    """Change points as sorted, distinct integer indices strictly inside ``(0, n)``."""
+    cps = np.asarray(change_points)
+    if cps.size == 0:
+        return np.zeros(0, dtype=np.intp)
+    cps = check_finite_array(cps, name, ndim=1)
+    if np.any(cps != np.round(cps)):
+        raise ValidationError(f"{name} must contain integer indices, got {cps.tolist()[:10]}")
+    cps = cps.astype(np.intp)
+    if np.any(cps <= 0) or np.any(cps >= n):
+        raise ValidationError(f"{name} must lie strictly inside (0, {n}), got values from {cps.min()} to {cps.max()}")
+    if np.any(np.diff(cps) <= 0):
+        raise ValidationError(f"{name} must be strictly increasing, got {cps.tolist()[:10]}")
+    return cps
 
 
 def check_random_state(seed: Any) -> np.random.RandomState:

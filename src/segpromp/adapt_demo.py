@@ -148,6 +148,10 @@ def run_adapt_demo(
     if observed_fraction >= 1.0:
         raise ValidationError(f"observed_fraction must be < 1, got {observed_fraction}")
     n_frames = check_int(n_frames, "n_frames", minimum=2)
+    if animate is not None:
+        from .plotting import animation_path
+
+        animate = animation_path(animate)  # a bad name fails before anything is written
     rng = check_random_state(random_state)
     out_dir = Path(out_dir)
 

@@ -41,6 +41,10 @@ def paper_basis(t: Any, n_basis: int = 10) -> np.ndarray:
     return np.exp(-0.5 * diff**2 / width) / np.sqrt(2.0 * np.pi * width)
 
 
+# Phases lie in [0, 1], so (z - c) / width stays below 1e150 and its square finite.
+_NARROWEST = 1e-150
+
+
 class GaussianBasis:
     """Gaussian basis functions on phase ``z ∈ [0, 1]``.
 
@@ -63,6 +67,10 @@ class GaussianBasis:
     def __init__(self, n_basis: int = 20, width: float | None = None, normalized: bool = True) -> None:
         self.n_basis = check_int(n_basis, "n_basis", minimum=1)
         self.width = 1.0 / self.n_basis if width is None else check_real(width, "width", minimum=0.0, strict=True)
+        if self.width < _NARROWEST:
+            raise ValidationError(
+                f"width must be at least {_NARROWEST:g} (narrower, (z - c)² / width² overflows float64), got {self.width:g}"
+            )
         self.normalized = bool(normalized)
         self.centers = np.linspace(0.0, 1.0, self.n_basis) if self.n_basis > 1 else np.array([0.5])
 

@@ -136,7 +136,15 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     from .promp import ProMP
 
     recordings = [read_trajectory(path) for path in args.files]
-    times = None if any(r.t is None for r in recordings) else [r.t for r in recordings]
+    timed = [r.t is not None for r in recordings]
+    if any(timed) and not all(timed):
+        with_times = [str(path) for path, has in zip(args.files, timed) if has]
+        without = [str(path) for path, has in zip(args.files, timed) if not has]
+        raise UsageError(
+            f"segpromp learn: {len(with_times)} file(s) have a time column ({with_times[0]}, ...) and "
+            f"{len(without)} do not ({without[0]}, ...); give every demonstration a time column or none"
+        )
+    times = [r.t for r in recordings] if all(timed) else None
     demos = [r.y for r in recordings]
     if args.contexts is None:
         model = ProMP(n_basis=args.n_basis).fit(demos, t=times)
@@ -193,6 +201,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from . import plotting
     from .io import read_trajectory
 
+    out = plotting.figure_path(args.out)
     if args.kind == "model":
         model = _load_promp(args.path, args.context)
         fig = plotting.plot_promp(model, n_samples=args.samples, random_state=0)
@@ -205,8 +214,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         if args.truth is not None:
             truth = _read_json(args.truth).get("change_points")
         fig = plotting.plot_segmentation(recording.y, change_points, labels=labels, true_change_points=truth, t=recording.t)
-    plotting.save_figure(fig, args.out)
-    print(f"wrote {args.out}", file=sys.stderr)
+    print(f"wrote {plotting.save_figure(fig, out)}", file=sys.stderr)
     return 0
 
 

@@ -83,7 +83,7 @@ class ContextualProMP(BaseEstimator):
         Passed to the underlying :class:`~segpromp.promp.ProMP`; ``prior_strength`` and
         ``prior_scale`` also shrink the joint covariance of ``method="linear"``.
     n_restarts_optimizer : int
-        Extra random restarts of the marginal-likelihood optimiser (``method="gp"``).
+        Extra random restarts of the marginal-likelihood optimiser (``method="gp"``), at most 100.
         Optimiser warnings that a hyperparameter sits at a bound (typically the noise level
         of a noise-free component) are silenced.
     random_state : None, int or RandomState
@@ -169,7 +169,7 @@ class ContextualProMP(BaseEstimator):
         """
         if self.method not in _METHODS:
             raise ValidationError(f"method must be one of {_METHODS}, got {self.method!r}")
-        n_restarts = check_int(self.n_restarts_optimizer, "n_restarts_optimizer", minimum=0)
+        n_restarts = check_int(self.n_restarts_optimizer, "n_restarts_optimizer", minimum=0, maximum=100)
         rng = check_random_state(self.random_state)
         promp = self._promp_estimator().fit(Y, t)
         weights = promp.weights_

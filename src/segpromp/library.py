@@ -13,7 +13,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, clone
 from sklearn.utils.validation import check_is_fitted
 
-from ._validation import check_int, check_recordings, phase_grid
+from ._validation import check_int, check_real, check_recordings, phase_grid
 from .basis import GaussianBasis
 from .exceptions import ValidationError
 from .promp import ProMP
@@ -103,9 +103,15 @@ class PrimitiveLibrary(BaseEstimator):
     def fit(self, X: Any, y: Any = None) -> "PrimitiveLibrary":
         """Segment ``X`` (one recording or a list) and learn the primitives; returns self."""
         recordings, single = check_recordings(X, "X")
+        shortest = min(r.shape[0] for r in recordings)
         max_basis = check_int(self.max_basis, "max_basis", minimum=1)
         if self.n_basis is not None:
-            check_int(self.n_basis, "n_basis", minimum=1)
+            check_int(self.n_basis, "n_basis", minimum=1, maximum=shortest)
+        check_real(self.reg, "reg", minimum=0.0)
+        if not isinstance(self.refine, (bool, np.bool_)):
+            raise ValidationError(f"refine must be True or False, got {self.refine!r}")
+        if self.refine_radius is not None:
+            check_int(self.refine_radius, "refine_radius", minimum=0)
         if self.segmenter is None:
             from .segmentation.spectral import SpectralSegmenter
 

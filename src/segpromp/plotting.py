@@ -13,8 +13,11 @@ from typing import Any
 import numpy as np
 
 from ._optional import require
+from .exceptions import ValidationError
 
 __all__ = [
+    "figure_path",
+    "animation_path",
     "save_figure",
     "plot_promp",
     "plot_adaptation",
@@ -39,10 +42,37 @@ def _pyplot() -> Any:
     return plt
 
 
-def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` to ``path`` (parent folders created) and close it; returns the path."""
-    plt = _pyplot()
+def figure_path(path: str | Path) -> Path:
+    """The file a figure is written to: no suffix becomes ``.png``; a format matplotlib cannot write is refused.
+
+    Call it before any work, so that a bad name fails early and leaves no file behind.
+    """
+    require("matplotlib", "plot", "Plotting")
+    from matplotlib.backend_bases import FigureCanvasBase
+
     path = Path(path)
+    if not path.suffix:
+        return path.with_suffix(".png")
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if path.suffix.lower().lstrip(".") not in formats:
+        raise ValidationError(
+            f"cannot write a figure as {path.suffix!r} ({path}); use one of {', '.join('.' + f for f in sorted(formats))}"
+        )
+    return path
+
+
+def animation_path(path: str | Path) -> Path:
+    """The file an animation is written to: a ``.gif`` (pillow); anything else is refused."""
+    path = Path(path)
+    if path.suffix.lower() != ".gif":
+        raise ValidationError(f"animations are written as GIF: the name must end in .gif, got {str(path)!r}")
+    return path
+
+
+def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
+    """Write ``fig`` to ``path`` (see :func:`figure_path`; parent folders created) and close it; returns the path written."""
+    plt = _pyplot()
+    path = figure_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
@@ -263,7 +293,7 @@ def animate_adaptation(
         ax.set_ylim(low - 0.1 * (high - low), high + 0.1 * (high - low))
         return []
 
-    path = Path(path)
+    path = animation_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     FuncAnimation(fig, draw, frames=len(frames), blit=False).save(path, writer=PillowWriter(fps=fps))
     plt.close(fig)
@@ -373,15 +403,18 @@ def plot_segmentation(
     segments are shaded by state when ``labels`` (``(T,)``) is given; detected change
     points are solid black lines, true ones dashed red lines.
     """
-    fig, ax = _new_axes(ax)
-    x = np.asarray(signal, dtype=np.float64)
-    x = x[:, None] if x.ndim == 1 else x
+    from ._validation import check_change_points, check_labels, check_times, check_trajectory
+
+    x = check_trajectory(signal, "signal")
     n = x.shape[0]
-    time = np.arange(n) if t is None else np.asarray(t, dtype=np.float64)
+    time = np.arange(n) if t is None else check_times(t, n)
+    detected = check_change_points(change_points, n)
+    truth = None if true_change_points is None else check_change_points(true_change_points, n, "true_change_points")
+    lab = None if labels is None else check_labels(labels, n_steps=n)
+    fig, ax = _new_axes(ax)
     sd = x.std(axis=0)
     scaled = (x - x.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
-    if labels is not None:
-        lab = np.asarray(labels)
+    if lab is not None:
         bounds = np.concatenate([[0], np.flatnonzero(lab[1:] != lab[:-1]) + 1, [n]])
         seen: set[int] = set()
         for a, b in zip(bounds[:-1], bounds[1:]):
@@ -392,10 +425,10 @@ def plot_segmentation(
     for d in range(x.shape[1]):
         ax.plot(time, scaled[:, d], lw=0.8, color="0.25" if x.shape[1] == 1 else None,
                 label=f"dim {d}" if x.shape[1] <= 8 else None)
-    for i, c in enumerate(np.asarray(change_points, dtype=int).reshape(-1)):
+    for i, c in enumerate(detected):
         ax.axvline(time[c], color="k", lw=1.2, label="detected" if i == 0 else None)
-    if true_change_points is not None:
-        for i, c in enumerate(np.asarray(true_change_points, dtype=int).reshape(-1)):
+    if truth is not None:
+        for i, c in enumerate(truth):
             ax.axvline(time[c], color="red", ls="--", lw=1.2, label="true" if i == 0 else None)
     ax.set_xlabel("time step" if t is None else "time")
     ax.set_ylabel("z-scored signal")

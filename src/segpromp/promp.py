@@ -79,13 +79,32 @@ def _solve_innovation(
     return inverse @ rhs, inverse @ innovation
 
 
+# The weight covariance holds (D·K)² values: this bound keeps it under 800 MB.
+MAX_WEIGHTS = 10_000
+
+
+def _check_size(n_basis: int, n_dims: int, n_steps: int) -> None:
+    """Refuse more bases than the longest demonstration has steps, or a weight covariance too large to hold."""
+    if n_basis > n_steps:
+        raise ValidationError(
+            f"n_basis must be at most the number of steps of the longest demonstration ({n_steps}), got {n_basis}: "
+            "no demonstration could determine the extra weights"
+        )
+    if n_basis * n_dims > MAX_WEIGHTS:
+        raise ValidationError(
+            f"n_basis * dimensions must be at most {MAX_WEIGHTS} (the weight covariance holds its square), "
+            f"got {n_basis} * {n_dims} = {n_basis * n_dims}"
+        )
+
+
 class ProMP(BaseEstimator):
     """Probabilistic Movement Primitive with a full Gaussian weight distribution.
 
     Parameters
     ----------
     n_basis : int
-        Number of Gaussian basis functions ``K`` per dimension.
+        Number of Gaussian basis functions ``K`` per dimension; at most the number of steps
+        of the longest demonstration, and ``K·D ≤ 10 000``.
     width : float, optional
         Standard deviation of each basis function in phase units (default ``1 / n_basis``).
     normalized : bool
@@ -168,8 +187,23 @@ class ProMP(BaseEstimator):
 
     def _ridge(self, gram: np.ndarray) -> np.ndarray:
         reg = check_real(self.reg, "reg", minimum=0.0)
+        if not np.trace(gram) > 0.0:
+            raise ValidationError(
+                f"the basis functions are zero at every phase of a demonstration (width={self.width!r} "
+                "is too narrow for unnormalised bases); use a wider width or normalized=True"
+            )
         lam = reg * np.trace(gram) / gram.shape[0]
         return gram + lam * np.eye(gram.shape[0])
+
+    def _factor(self, gram: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Cholesky factor of the regularised normal equations ``ΦᵀΦ + λI``."""
+        try:
+            return linalg.cho_factor(self._ridge(gram), lower=True)
+        except linalg.LinAlgError:
+            raise ValidationError(
+                f"the least-squares fit of the weights is singular (reg={self.reg!r}): "
+                "the demonstrations' phases do not determine all bases; use reg > 0 or fewer bases"
+            ) from None
 
     def _demo_weights(self, demos: Demonstrations, basis: GaussianBasis) -> tuple[np.ndarray, np.ndarray]:
         """Least-squares weights ``(N, D, K)`` of each demonstration and their residual sums of squares ``(N, D)``.
@@ -184,7 +218,7 @@ class ProMP(BaseEstimator):
         if demos.stacked is not None:
             phi = basis(demos.phases[0])
             gram = phi.T @ phi
-            factor = linalg.cho_factor(self._ridge(gram), lower=True)
+            factor = self._factor(gram)
             for start, stop in self._chunks(demos.stacked.shape):
                 batch = demos.stacked[start:stop]
                 rhs = (phi.T @ batch).transpose(0, 2, 1)  # (n, D, K), batched, no copy of the data
@@ -196,7 +230,7 @@ class ProMP(BaseEstimator):
             phi = basis(z)
             gram = phi.T @ phi
             rhs = (phi.T @ y).T[None]
-            weights[i] = linalg.solve(self._ridge(gram), rhs[0].T, assume_a="pos").T
+            weights[i] = linalg.cho_solve(self._factor(gram), rhs[0].T).T
             rss[i] = self._rss(y[None], rhs, weights[i][None], gram)
         return weights, rss
 
@@ -242,6 +276,7 @@ class ProMP(BaseEstimator):
         prior_strength, prior_scale = self._check_hyperparameters()
         demos = check_demonstrations(Y, t)
         n_demos, n_dims, n_basis = demos.n_demos, demos.n_dims, basis.n_basis
+        _check_size(n_basis, n_dims, max(traj.shape[0] for traj in demos.trajectories))
         weights, rss = self._demo_weights(demos, basis)
         rss = rss.sum(axis=0)
 

@@ -13,13 +13,14 @@ Segmenters derive the last two from the first, so they are always consistent.
 from __future__ import annotations
 
 import heapq
+import warnings
 from abc import ABCMeta, abstractmethod
 from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from .._validation import check_finite_array, check_int, check_recordings
+from .._validation import check_change_points, check_int, check_labels, check_recordings
 from ..exceptions import ValidationError
 
 __all__ = [
@@ -30,18 +31,6 @@ __all__ = [
     "merge_short_segments",
     "relabel_in_order_of_appearance",
 ]
-
-
-def _check_labels(labels: Any, name: str = "labels") -> np.ndarray:
-    array = np.asarray(labels)
-    if array.ndim != 1 or array.size == 0:
-        raise ValidationError(f"{name} must be a non-empty 1-D array of state labels, got shape {array.shape}")
-    if not np.issubdtype(array.dtype, np.integer):
-        values = check_finite_array(array, name, ndim=1)
-        if np.any(values != np.round(values)):
-            raise ValidationError(f"{name} must contain integer state labels, got dtype {array.dtype}")
-        array = values.astype(np.intp)
-    return array.astype(np.intp, copy=False)
 
 
 def labels_to_change_points(labels: Any) -> np.ndarray:
@@ -56,30 +45,15 @@ def labels_to_change_points(labels: Any) -> np.ndarray:
     ndarray of int
         Sorted, strictly inside ``(0, T)``.
     """
-    lab = _check_labels(labels)
+    lab = check_labels(labels)
     return (np.flatnonzero(lab[1:] != lab[:-1]) + 1).astype(np.intp)
 
 
 def labels_to_segments(labels: Any) -> list[tuple[int, int, int]]:
     """Half-open runs ``[(start, stop, label), ...]`` of constant label covering ``[0, T)``."""
-    lab = _check_labels(labels)
+    lab = check_labels(labels)
     bounds = np.concatenate([[0], labels_to_change_points(lab), [lab.size]])
     return [(int(a), int(b), int(lab[a])) for a, b in zip(bounds[:-1], bounds[1:])]
-
-
-def _check_change_points(change_points: Any, n: int, name: str = "change_points") -> np.ndarray:
-    cps = np.asarray(change_points)
-    if cps.size == 0:
-        return np.zeros(0, dtype=np.intp)
-    cps = check_finite_array(cps, name, ndim=1)
-    if np.any(cps != np.round(cps)):
-        raise ValidationError(f"{name} must contain integer indices, got {cps.tolist()[:10]}")
-    cps = cps.astype(np.intp)
-    if np.any(cps <= 0) or np.any(cps >= n):
-        raise ValidationError(f"{name} must lie strictly inside (0, {n}), got values from {cps.min()} to {cps.max()}")
-    if np.any(np.diff(cps) <= 0):
-        raise ValidationError(f"{name} must be strictly increasing, got {cps.tolist()[:10]}")
-    return cps
 
 
 def change_points_to_labels(change_points: Any, n: int) -> np.ndarray:
@@ -93,7 +67,7 @@ def change_points_to_labels(change_points: Any, n: int) -> np.ndarray:
         Number of steps ``T``.
     """
     n = check_int(n, "n", minimum=1)
-    cps = _check_change_points(change_points, n)
+    cps = check_change_points(change_points, n)
     labels = np.zeros(n, dtype=np.intp)
     labels[cps] = 1
     return np.cumsum(labels).astype(np.intp)
@@ -101,7 +75,7 @@ def change_points_to_labels(change_points: Any, n: int) -> np.ndarray:
 
 def relabel_in_order_of_appearance(labels: Any) -> np.ndarray:
     """Rename states ``0, 1, 2, ...`` in the order they first occur (a new array)."""
-    lab = _check_labels(labels)
+    lab = check_labels(labels)
     _, first, inverse = np.unique(lab, return_index=True, return_inverse=True)
     rank = np.empty(first.size, dtype=np.intp)
     rank[np.argsort(first, kind="stable")] = np.arange(first.size)
@@ -122,7 +96,7 @@ def merge_short_segments(labels: Any, min_duration: int) -> np.ndarray:
     min_duration : int
         Minimum run length in steps (``<= 1`` leaves the labels unchanged).
     """
-    lab = _check_labels(labels)
+    lab = check_labels(labels)
     min_duration = check_int(min_duration, "min_duration", minimum=0)
     bounds = np.concatenate([[0], labels_to_change_points(lab), [lab.size]])
     starts = bounds[:-1].copy()
@@ -194,7 +168,9 @@ class BaseSegmenter(BaseEstimator, metaclass=ABCMeta):
     ``n_recordings_``
         the number of recordings;
     ``n_states_``
-        the number of distinct states over all recordings.
+        the number of distinct states over all recordings. A number of states the user
+        asks for is an upper bound: states can vanish when all their segments are shorter
+        than the minimum duration, and ``fit`` then warns.
 
     For a single recording the first three are one array / list; for a list of
     recordings each is a list with one entry per recording.
@@ -205,6 +181,8 @@ class BaseSegmenter(BaseEstimator, metaclass=ABCMeta):
     #: learned attributes that ``_fit_labels`` sets as one list entry per recording; the
     #: base class unwraps them to the single entry when one recording was given
     _per_recording_attributes: tuple[str, ...] = ()
+    #: the parameter, if any, through which a user asks for a number of states
+    _requested_states: str | None = None
 
     @abstractmethod
     def _fit_labels(self, recordings: list[np.ndarray]) -> list[np.ndarray]:
@@ -233,6 +211,15 @@ class BaseSegmenter(BaseEstimator, metaclass=ABCMeta):
         segments = [labels_to_segments(lab) for lab in labels]
         self.n_recordings_ = len(recordings)
         self.n_states_ = int(joint.max()) + 1
+        requested = None if self._requested_states is None else getattr(self, self._requested_states)
+        if requested is not None and self.n_states_ < requested:
+            warnings.warn(
+                f"{type(self).__name__}({self._requested_states}={requested}) found {self.n_states_} state(s): "
+                "the others had no segment long enough to keep (the minimum duration, and for "
+                "DeepSegmenter the change-point cost); n_states_ is the number in the result",
+                UserWarning,
+                stacklevel=2,
+            )
         if single:
             self.labels_, self.change_points_, self.segments_ = labels[0], change_points[0], segments[0]
             for name in self._per_recording_attributes:

@@ -19,10 +19,10 @@ from sklearn.cluster import KMeans
 from threadpoolctl import threadpool_limits
 from sklearn.neighbors import NearestNeighbors
 
-from .._validation import check_finite_array, check_int, check_random_state, check_real, check_trajectory
+from .._validation import check_change_points, check_finite_array, check_int, check_random_state, check_real, check_trajectory
 from .features import local_descriptors
 from ..exceptions import ValidationError
-from .base import BaseSegmenter, _check_change_points, labels_to_change_points, labels_to_segments, merge_short_segments
+from .base import BaseSegmenter, labels_to_change_points, labels_to_segments, merge_short_segments
 
 __all__ = ["SpectralSegmenter", "spectral_state_labels", "refine_boundaries", "prune_boundaries", "two_line_misfit"]
 
@@ -144,7 +144,7 @@ def spectral_state_labels(
     else:
         sigma = check_real(sigma, "sigma", minimum=0.0, strict=True)
 
-    weights = np.exp(-(dist**2) / (2.0 * sigma**2))  # eq. (2)
+    weights = np.exp(-0.5 * (dist / sigma) ** 2)  # eq. (2); σ divides first, so no σ² overflows
     rows = np.repeat(np.arange(m), k)
     W = sparse.csr_matrix((weights.ravel(), (rows, ind.ravel())), shape=(m, m))
     W = W.maximum(W.T)  # symmetric kNN graph
@@ -159,7 +159,7 @@ def spectral_state_labels(
     d_inv_sqrt = 1.0 / np.sqrt(np.maximum(degree, np.finfo(float).tiny))
     # L_sym = I - D^{-1/2} W D^{-1/2}; its smallest eigenvectors are the largest of A
     A = sparse.diags(d_inv_sqrt) @ W @ sparse.diags(d_inv_sqrt)
-    n_eig = min(m, max_states + 1)
+    n_eig = min(m - 1, max_states + 1)  # eigsh needs fewer eigenpairs than landmarks
     if m <= 200 or (not temporal and m <= 1000):
         # dense and exact: Lanczos (below) can miss repeated eigenvalues of a disconnected
         # graph (the temporal links keep the graph connected)
@@ -258,7 +258,7 @@ def refine_boundaries(
     min_size = check_int(min_size, "min_size", minimum=1)
     if max_misfit is not None:
         max_misfit = check_real(max_misfit, "max_misfit", minimum=0.0)
-    cps = _check_change_points(change_points, x.shape[0]).copy()
+    cps = check_change_points(change_points, x.shape[0]).copy()
     if cps.size == 0 or radius == 0:
         return cps
     prefix = _prefix_sums(x)
@@ -358,7 +358,7 @@ def prune_boundaries(signal: Any, change_points: Any, radius: int, alpha: float 
     n, d = x.shape
     radius = check_int(radius, "radius", minimum=1)
     alpha = check_real(alpha, "alpha", minimum=0.0, maximum=1.0, strict=True)
-    cps = _check_change_points(change_points, n)
+    cps = check_change_points(change_points, n)
     prefix = _prefix_sums(x)
     extra, full = 2 * d + 1, 4 * d + 1
     kept: list[int] = []
@@ -415,7 +415,8 @@ class SpectralSegmenter(BaseSegmenter):
     Parameters
     ----------
     n_states : int, optional
-        Number of states; chosen by the eigengap when None.
+        Number of states to cluster into (an upper bound on ``n_states_``, see
+        :class:`~segpromp.segmentation.base.BaseSegmenter`); chosen by the eigengap when None.
     scales : sequence of three int, optional
         Window lengths ``(w0, w1, w2)`` in steps; default ``(w0, 2 w0, 4 w0)``.
     min_duration : int, optional
@@ -447,6 +448,7 @@ class SpectralSegmenter(BaseSegmenter):
     """
 
     _per_recording_attributes = ("features_",)
+    _requested_states = "n_states"
     _min_length = 8
 
     def __init__(

@@ -86,7 +86,8 @@ class DeepSegmenter(BaseSegmenter):
     Parameters
     ----------
     n_states : int, optional
-        Number of states; chosen by the relative eigengap when None.
+        Number of states to cluster into (an upper bound on ``n_states_``, see
+        :class:`~segpromp.segmentation.base.BaseSegmenter`); chosen by the relative eigengap when None.
     window : int, optional
         Window length in steps; the dominant period (at least 8) when None.
     min_duration : int, optional
@@ -142,6 +143,7 @@ class DeepSegmenter(BaseSegmenter):
 
     _per_recording_attributes = ("embedding_", "hidden_states_", "window_states_")
     _min_length = 2 * MIN_WINDOW
+    _requested_states = "n_states"
 
     def __init__(
         self,
