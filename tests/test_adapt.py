@@ -153,8 +153,10 @@ def test_bad_adapter_arguments(promp3, kwargs, match) -> None:
 
 
 def test_adapter_needs_a_fitted_promp() -> None:
-    with pytest.raises(ValidationError, match="fitted ProMP"):
+    with pytest.raises(sp.NotFittedError, match="not fitted"):
         OnlineAdapter(ProMP())
+    with pytest.raises(ValidationError, match="fitted ProMP"):
+        OnlineAdapter("model.npz")
     with pytest.raises(ValidationError, match="phase_estimation"):
         OnlineAdapter(ProMP(n_basis=4).fit(_demos(3, 20, 1, 0))).phase_at(0.1)
 

@@ -153,7 +153,7 @@ def test_bad_contexts_at_prediction(gp_model, context, match) -> None:
 
 
 def test_predict_before_fit() -> None:
-    with pytest.raises(ValidationError, match="not fitted"):
+    with pytest.raises(sp.NotFittedError, match="not fitted"):
         ContextualProMP().predict([0.0])
 
 

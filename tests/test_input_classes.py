@@ -143,3 +143,26 @@ def test_primitive_library_refuses_bad_values(params: dict[str, Any], match: str
     x = np.concatenate([np.sin(np.arange(150) / 5.0), 2.0 + np.sin(np.arange(150) / 2.0)])
     with pytest.raises(ValidationError, match=match):
         sp.PrimitiveLibrary(**params).fit(x)
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: sp.ProMP().mean(),
+        lambda: sp.ProMP().condition(0.5, [0.0]),
+        lambda: sp.ProMP().save("never.npz"),
+        lambda: sp.ContextualProMP().predict([0.0]),
+        lambda: sp.ContextualProMP().save("never.npz"),
+        lambda: sp.PrimitiveLibrary().reconstruct(),
+        lambda: sp.OnlineAdapter(sp.ProMP()),
+        lambda: sp.avoid_obstacles(sp.ProMP(), [0.0], 0.1),
+    ],
+)
+def test_every_unfitted_estimator_raises_the_same_error(call: Callable[[], Any], tmp_path, monkeypatch) -> None:
+    from sklearn.exceptions import NotFittedError as SklearnNotFittedError
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(sp.NotFittedError, match="not fitted yet") as caught:
+        call()
+    assert isinstance(caught.value, SklearnNotFittedError) and isinstance(caught.value, sp.SegprompError)
+    assert not list(tmp_path.iterdir())

@@ -29,6 +29,7 @@ _EXPORTS = {
     "PrimitiveLibrary": "segpromp.library",
     "SegprompError": "segpromp.exceptions",
     "ValidationError": "segpromp.exceptions",
+    "NotFittedError": "segpromp.exceptions",
     "ModelFileError": "segpromp.exceptions",
     "DataFileError": "segpromp.exceptions",
     "InfeasibleError": "segpromp.exceptions",

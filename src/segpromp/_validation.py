@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from sklearn.utils import check_random_state as _sk_check_random_state
 
-from .exceptions import ValidationError
+from .exceptions import NotFittedError, ValidationError
 
 __all__ = [
     "Demonstrations",
@@ -29,6 +29,7 @@ __all__ = [
     "check_real",
     "check_finite_array",
     "check_random_state",
+    "check_fitted",
     "check_variance",
     "check_dims",
     "check_labels",
@@ -313,6 +314,12 @@ def check_change_points(change_points: Any, n: int, name: str = "change_points")
     if np.any(np.diff(cps) <= 0):
         raise ValidationError(f"{name} must be strictly increasing, got {cps.tolist()[:10]}")
     return cps
+
+
+def check_fitted(estimator: Any, attribute: str) -> None:
+    """Raise :class:`~segpromp.exceptions.NotFittedError` unless ``fit`` has set ``attribute``."""
+    if not hasattr(estimator, attribute):
+        raise NotFittedError(f"this {type(estimator).__name__} is not fitted yet; call fit first")
 
 
 def check_random_state(seed: Any) -> np.random.RandomState:

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import check_dims, check_finite_array, check_int, check_phase, check_real
+from ._validation import check_dims, check_fitted, check_finite_array, check_int, check_phase, check_real
 from .exceptions import InfeasibleError, ValidationError
 from .promp import ProMP
 
@@ -21,8 +21,9 @@ __all__ = ["OnlineAdapter", "avoid_obstacles"]
 
 
 def _check_fitted_promp(promp: Any, name: str = "promp") -> None:
-    if not isinstance(promp, ProMP) or not hasattr(promp, "weight_mean_"):
+    if not isinstance(promp, ProMP):
         raise ValidationError(f"{name} must be a fitted ProMP, got {type(promp).__name__}")
+    check_fitted(promp, "weight_mean_")
 
 
 class OnlineAdapter:

@@ -20,7 +20,7 @@ from scipy import linalg
 from sklearn.base import BaseEstimator
 
 from . import io
-from ._validation import check_finite_array, check_int, check_random_state, check_real
+from ._validation import check_finite_array, check_fitted, check_int, check_random_state, check_real
 from .exceptions import ModelFileError, ValidationError
 from .promp import ProMP, restore_fitted
 
@@ -296,8 +296,7 @@ class ContextualProMP(BaseEstimator):
 
     # --------------------------------------------------------------- prediction
     def _check_fitted(self) -> None:
-        if not hasattr(self, "promp_"):
-            raise ValidationError("this ContextualProMP is not fitted yet; call fit(Y, contexts) first")
+        check_fitted(self, "promp_")
 
     def _check_context(self, context: Any) -> np.ndarray:
         c = check_finite_array(context, "context", ndim=(0, 1, 2)).reshape(-1)

@@ -7,7 +7,9 @@ names the argument, what was expected and what was received.
 
 from __future__ import annotations
 
-__all__ = ["SegprompError", "ValidationError", "ModelFileError", "DataFileError", "InfeasibleError"]
+from sklearn.exceptions import NotFittedError as _SklearnNotFittedError
+
+__all__ = ["SegprompError", "ValidationError", "NotFittedError", "ModelFileError", "DataFileError", "InfeasibleError"]
 
 
 class SegprompError(ValueError):
@@ -16,6 +18,13 @@ class SegprompError(ValueError):
 
 class ValidationError(SegprompError):
     """An argument has the wrong shape, type, range or content."""
+
+
+class NotFittedError(SegprompError, _SklearnNotFittedError):
+    """A method that needs a fitted estimator was called before ``fit``.
+
+    Also a :class:`sklearn.exceptions.NotFittedError`, so scikit-learn tooling treats it as its own.
+    """
 
 
 class ModelFileError(SegprompError):

@@ -11,9 +11,8 @@ from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator, clone
-from sklearn.utils.validation import check_is_fitted
 
-from ._validation import check_int, check_real, check_recordings, phase_grid
+from ._validation import check_fitted, check_int, check_real, check_recordings, phase_grid
 from .basis import GaussianBasis
 from .exceptions import ValidationError
 from .promp import ProMP
@@ -194,7 +193,7 @@ class PrimitiveLibrary(BaseEstimator):
 
     def reconstruct(self) -> Any:
         """The recording(s) rebuilt from each segment's primitive fit, in the shape given to ``fit``."""
-        check_is_fitted(self, "primitives_")
+        check_fitted(self, "primitives_")
         rebuilt = [np.empty((length, self.n_dims_)) for length in self._lengths]
         for inst in self.instances_:
             model = self.primitives_[inst.state]

@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 from scipy import linalg
 from sklearn.base import BaseEstimator, clone
-from sklearn.utils.validation import check_is_fitted
 
 from . import io
 from ._validation import (
+    check_fitted,
     Demonstrations,
     check_demonstrations,
     check_dims,
@@ -311,7 +311,7 @@ class ProMP(BaseEstimator):
     # ------------------------------------------------------------ construction
     def with_distribution(self, weight_mean: Any, weight_cov: Any) -> "ProMP":
         """A new ProMP with the same basis and noise and the weight distribution ``N(weight_mean, weight_cov)``."""
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         size = self.weight_mean_.shape[0]
         mean = check_finite_array(weight_mean, "weight_mean", ndim=1)
         if mean.shape != (size,):
@@ -340,7 +340,7 @@ class ProMP(BaseEstimator):
 
     def mean(self, z: Any = None) -> np.ndarray:
         """Mean trajectory ``Φ μ_w`` at phases ``z`` (default ``phase_grid(100)``); returns ``(T, D)``."""
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         phi = self.basis_(check_phase(z, default_steps=100))
         return phi @ self.weight_mean_.reshape(self.n_dims_, -1).T
 
@@ -349,7 +349,7 @@ class ProMP(BaseEstimator):
 
         ``z`` as in :meth:`mean`.
         """
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         phi = self.basis_(check_phase(z, default_steps=100))
         diag_blocks = np.einsum("dkdl->dkl", self._blocks())  # (D, K, K)
         variance = np.einsum("dtl,tl->td", phi @ diag_blocks, phi)
@@ -359,7 +359,7 @@ class ProMP(BaseEstimator):
 
     def cov(self, z: Any = None, noise: bool = False) -> np.ndarray:
         """Covariance between dimensions at each step, ``φ(z)ᵀ Σ_de φ(z)``; returns ``(T, D, D)``."""
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         phi = self.basis_(check_phase(z, default_steps=100))
         blocks = self._blocks()
         out = np.empty((phi.shape[0], self.n_dims_, self.n_dims_))
@@ -372,7 +372,7 @@ class ProMP(BaseEstimator):
 
     def sample(self, n: int, z: Any = None, random_state: Any = None, noise: bool = False) -> np.ndarray:
         """Draw ``n`` trajectories ``Φ w`` with ``w ~ N(μ_w, Σ_w)`` (+ ``ε`` if ``noise``); ``(n, T, D)``."""
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         n = check_int(n, "n", minimum=1)
         rng = check_random_state(random_state)
         phi = self.basis_(check_phase(z, default_steps=100))
@@ -420,7 +420,7 @@ class ProMP(BaseEstimator):
         ValidationError
             If exact via-points contradict each other or an exact constraint already imposed.
         """
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         rows, dims = self._observation(z, dims, derivative)
         n_points, n_obs_dims = rows.shape[0], dims.shape[0]
         target = check_finite_array(y, "y", ndim=(0, 1, 2))
@@ -467,13 +467,13 @@ class ProMP(BaseEstimator):
     # -------------------------------------------------- weights and likelihood
     def transform(self, Y: Any, t: Any = None) -> np.ndarray:
         """Least-squares weights of demonstrations with this model's basis; returns ``(N, D*K)``."""
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         demos = check_demonstrations(Y, t, n_dims=self.n_dims_)
         return self._demo_weights(demos, self.basis_)[0].reshape(demos.n_demos, -1)
 
     def inverse_transform(self, W: Any, z: Any = None) -> np.ndarray:
         """Trajectories ``Φ w`` of weights ``W`` ``(N, D*K)`` at phases ``z``; ``(N, T, D)`` (``(T, D)`` for 1-D ``W``)."""
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         weights = check_finite_array(W, "W", ndim=(1, 2))
         size = self.weight_mean_.shape[0]
         if weights.shape[-1] != size:
@@ -484,7 +484,7 @@ class ProMP(BaseEstimator):
 
     def reconstruct(self, Y: Any, t: Any = None) -> Any:
         """Each demonstration rebuilt from its own least-squares weights, in the shape it was given."""
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         demos = check_demonstrations(Y, t, n_dims=self.n_dims_)
         weights, _ = self._demo_weights(demos, self.basis_)
         rebuilt = [self.basis_(z) @ w.T for w, z in zip(weights, demos.phases)]
@@ -498,7 +498,7 @@ class ProMP(BaseEstimator):
         Uses the Woodbury identity and the matrix determinant lemma in weight space, with
         ``Σ_w = S Sᵀ``: the cost is ``O(T D K + (D K)³)`` per distinct basis matrix.
         """
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         demos = check_demonstrations(Y, t, n_dims=self.n_dims_)
         n_dims, n_basis = self.n_dims_, self.basis_.n_basis
         root = _psd_sqrt(self.weight_cov_)
@@ -527,7 +527,7 @@ class ProMP(BaseEstimator):
     # ------------------------------------------------------------------- files
     def save(self, path: str | Path) -> Path:
         """Write the model to an ``.npz`` file (no pickle; JSON header with the format version)."""
-        check_is_fitted(self, "weight_mean_")
+        check_fitted(self, "weight_mean_")
         arrays = {
             "weight_mean": self.weight_mean_,
             "weight_cov": self.weight_cov_,
