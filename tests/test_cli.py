@@ -158,3 +158,14 @@ def test_segment_with_the_deep_method_reports_its_criterion(recording: Path, tmp
     assert criterion["window"] >= 8 and criterion["min_duration"] == criterion["window"]
     assert criterion["change_point_cost_nats"] > 0
     assert all(0 < c < result["n_steps"] for c in result["change_points"])
+
+
+def test_plot_reports_the_file_it_wrote_and_repeated_exact_via_points_are_accepted(recording: Path, tmp_path: Path, capsys) -> None:
+    assert main(["plot", "recording", str(recording), "--out", str(tmp_path / "pnoext")]) == 0
+    assert (tmp_path / "pnoext.png").is_file() and not (tmp_path / "pnoext").exists()
+    assert capsys.readouterr().err.strip() == f"wrote {tmp_path / 'pnoext.png'}"
+    demo = io.write_trajectory(tmp_path / "d.csv", np.column_stack([np.linspace(0, 1, 30)]))
+    model = tmp_path / "m.npz"
+    assert main(["learn", str(demo), str(demo), "--n-basis", "5", "--out", str(model)]) == 0
+    assert main(["condition", str(model), "--via", "0.5:1", "--via", "0.5:1", "--steps", "3"]) == 0
+    assert capsys.readouterr().out.splitlines()[2].split(",")[1] == "1"

@@ -294,7 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--truth", type=Path, default=None, help="ground-truth JSON (FILE.truth.json)")
     plot.add_argument("--samples", type=_at_least(0), default=5, help="sample trajectories drawn for a model")
     plot.add_argument("--context", type=_floats, default=None, metavar="C[,C...]", help="context of a contextual model")
-    plot.add_argument("--out", type=Path, required=True, help="PNG output")
+    plot.add_argument("--out", type=Path, required=True, help="figure file (.png, .pdf, .svg, ...; no suffix: .png)")
     plot.set_defaults(run=_cmd_plot)
 
     adapt = commands.add_parser("adapt", help="online adaptation to a disturbed execution, step by step")
