@@ -211,8 +211,17 @@ def test_one_dimensional_interval_around_a_pinned_point_is_infeasible() -> None:
     promp = ProMP(n_basis=6).fit(_demos(10, 50, 1, 3)).condition([0.5], [0.2], var=0.0)
     with pytest.raises(InfeasibleError):
         avoid_obstacles(promp, [0.25], 0.1, z=[0.2, 0.5, 0.8])
-    adapted = avoid_obstacles(promp, [0.25], 0.1, z=[0.2, 0.8])  # not checked at the pinned phase
-    assert _clearance(adapted, [[0.25]], [0.1], 0.0, z=[0.2, 0.8]) >= 0
+    with pytest.raises(InfeasibleError):  # the pinned phase is checked even when z leaves it out
+        avoid_obstacles(promp, [0.25], 0.1, z=[0.2, 0.8])
+
+
+@given(phase=st.floats(0.05, 0.95), offset=st.floats(-0.03, 0.03))
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_a_mean_pinned_inside_an_obstacle_is_infeasible_at_any_phase(promp2d, phase: float, offset: float) -> None:
+    point = promp2d.mean(np.array([phase]))[0]
+    pinned = promp2d.condition(phase, point, var=0.0)
+    with pytest.raises(InfeasibleError):
+        avoid_obstacles(pinned, point + offset, 0.05)  # the default phases need not contain the pinned one
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -318,3 +327,99 @@ def test_plot_avoidance(promp2d, one_dim) -> None:
     adapted = avoid_obstacles(model, centers, radii, margin=0.01)
     fig = plot_avoidance(model, adapted, centers, radii, margin=0.01)
     assert fig.axes and fig.axes[0].get_legend() is not None
+
+
+# ------------------------------------------------------------------ drift, detector, re-planning
+def _amplitude_model(seed: int = 0) -> tuple[ProMP, np.ndarray]:
+    rng = np.random.RandomState(seed)
+    t = np.linspace(0.0, 4 * np.pi, 400)
+    demos = np.stack([rng.uniform(0.7, 1.3) * np.sin(t) + 0.1 * rng.normal(size=t.size) for _ in range(30)])
+    return ProMP(n_basis=20).fit(demos[:, :, None]), t
+
+
+@pytest.mark.parametrize("obs_var", [0.0, 1e-12, 1e-6, 1e-2])
+def test_covariance_stays_symmetric_psd_over_ten_thousand_updates(promp3, obs_var: float) -> None:
+    rng = np.random.RandomState(int(obs_var * 1e6) % 97)
+    phases = np.concatenate([np.repeat(rng.uniform(0, 1, 50), 20), rng.uniform(0, 1, 9000)])  # exact repeats too
+    values = promp3.sample(1, phases, random_state=rng)[0]
+    for drift in (0.0, "auto"):
+        adapter = OnlineAdapter(promp3, obs_var=obs_var, drift=drift)
+        for zi, yi, dims in zip(phases, values, rng.randint(0, 3, phases.size)):
+            adapter.update(zi, yi[: dims + 1], dims=list(range(dims + 1)))
+        cov = adapter.promp.weight_cov_
+        scale = np.abs(promp3.weight_cov_).max()
+        assert np.isfinite(cov).all() and np.linalg.eigvalsh(cov).min() >= -1e-9 * scale, np.linalg.eigvalsh(cov).min() / scale
+        assert np.isfinite(adapter.mean(sp.phase_grid(20))).all()
+
+
+def test_drift_adds_the_prior_shaped_random_walk(promp3) -> None:
+    adapter = OnlineAdapter(promp3, obs_var=1e12, drift=2.0)  # observations that carry no information
+    adapter.update(0.2, [0.0, 0.0, 0.0]).update(0.7, [0.0, 0.0, 0.0])
+    np.testing.assert_allclose(adapter.promp.weight_cov_, promp3.weight_cov_ * (1.0 + 2.0 * 0.7), rtol=1e-6)
+    assert adapter.drift_ == 2.0
+
+
+def test_auto_drift_follows_a_disturbance_no_demonstration_showed_and_does_no_harm() -> None:
+    promp, t = _amplitude_model()
+    z = np.linspace(0.0, 1.0, t.size)
+    rng = np.random.RandomState(5)
+    observed = 240
+    for factor, kind in ((1.0, "undisturbed"), (0.4, "halved")):
+        clean = 1.2 * np.sin(t) * np.where(z >= 0.3, factor, 1.0)
+        y = clean + 0.1 * rng.normal(size=t.size)
+        exact, auto = OnlineAdapter(promp), OnlineAdapter(promp, drift="auto")
+        for zi, yi in zip(z[:observed], y[:observed]):
+            exact.update(zi, [yi])
+            auto.update(zi, [yi])
+        rest = z[observed:]
+
+        def error(adapter: OnlineAdapter) -> float:
+            return float(np.sqrt(np.mean((adapter.mean(rest)[:, 0] - clean[observed:]) ** 2)))
+
+        if kind == "undisturbed":
+            assert error(auto) <= 1.1 * error(exact) and auto.drift_ == 0.0 and not auto.events_
+        else:
+            prior = float(np.sqrt(np.mean((promp.mean(rest)[:, 0] - clean[observed:]) ** 2)))
+            assert prior >= 2.0 * error(auto) and auto.drift_ > 0
+            assert auto.events_ and 0.3 <= auto.events_[0][0] <= 0.35  # the detector fires soon after the onset
+
+
+def test_detector_false_alarms_stay_within_alpha_on_the_models_own_executions(promp3) -> None:
+    z = sp.phase_grid(200)
+    rng = np.random.RandomState(3)
+    executions = promp3.sample(60, z, random_state=rng, noise=True)
+    alarms = 0
+    for y in executions:
+        adapter = OnlineAdapter(promp3, alpha=0.05)
+        for zi, yi in zip(z, y):
+            adapter.update(zi, yi)
+        alarms += bool(adapter.events_)
+    assert alarms <= 8  # 5 % of 60 is 3; 8 is beyond the binomial 99.5 % quantile
+
+
+def test_replanning_keeps_position_and_velocity_and_clears_the_obstacle(promp2d) -> None:
+    adapter = OnlineAdapter(promp2d, drift="auto")
+    z = sp.phase_grid(100)
+    path = promp2d.mean(z)
+    for zi, yi in zip(z[:40], path[:40]):
+        adapter.update(zi, yi)
+    before = adapter.promp
+    obstacle = before.mean(np.array([0.6]))[0]
+    after = adapter.avoid(obstacle, 0.05, z_now=z[39])
+    at = np.array([z[39]])
+    np.testing.assert_allclose(after.mean(at), before.mean(at), atol=1e-9)
+    derivative = lambda model: model.basis_.derivative(at) @ model.weight_mean_.reshape(2, -1).T
+    np.testing.assert_allclose(derivative(after), derivative(before), atol=1e-8)
+    remainder = z[39] + (1 - z[39]) * sp.phase_grid(200)
+    assert _clearance(after, obstacle, 0.05, 0.0, z=remainder) >= -1e-9
+    assert adapter.promp is after and adapter.n_updates_ == 40
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"drift": -1.0}, "drift must be >= 0"), ({"drift": "fast"}, "'auto'"), ({"alpha": 1.0}, "alpha"),
+     ({"drift": 1.0, "phase_estimation": True}, "drift must be 0")],
+)
+def test_bad_drift_and_detector_arguments(promp3, kwargs, match) -> None:
+    with pytest.raises(ValidationError, match=match):
+        OnlineAdapter(promp3, **kwargs)

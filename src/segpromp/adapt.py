@@ -2,18 +2,23 @@
 
 :class:`OnlineAdapter` folds observed steps of an ongoing movement into the weight
 distribution one at a time (a recursive Bayesian update in Kalman form, no refit) and
-predicts the rest of the movement; it can also estimate how fast the movement runs.
+predicts the rest of the movement. Its weights may drift (a random walk shaped by the
+prior), so that it follows disturbances no demonstration showed; it reports when the
+execution leaves the demonstrated distribution, re-plans the remainder around obstacles
+that appear during the movement, and can estimate how fast the movement runs.
 :func:`avoid_obstacles` moves the mean of a ProMP out of spherical obstacles with the
 smallest Mahalanobis change of its weights.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any
 
 import numpy as np
+from scipy.stats import chi2
 
-from ._validation import check_dims, check_fitted, check_finite_array, check_int, check_phase, check_real
+from ._validation import check_dims, check_fitted, check_finite_array, check_int, check_phase, check_real, phase_grid
 from .exceptions import InfeasibleError, ValidationError
 from .promp import ProMP
 
@@ -26,18 +31,68 @@ def _check_fitted_promp(promp: Any, name: str = "promp") -> None:
     check_fitted(promp, "weight_mean_")
 
 
+# The detector tests the innovations of this much of the movement at a time.
+_WINDOW = 0.02
+# The drift rates among which drift="auto" chooses: none, then a wander of 1, 3 and 10 prior
+# standard deviations over a whole movement.
+_AUTO_RATES = (0.0, 1.0, 10.0, 100.0)
+
+
+def _solve_innovations(S: np.ndarray, rhs: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``S⁺ rhs`` for a batch of symmetric PSD innovation covariances ``S`` ``(M, d, d)``.
+
+    Directions in which ``S`` vanishes (below ``1e-6 scale``, ``scale`` a bound on the prior
+    predictive variance: a standard deviation under 1e-3 of the prior's) are values the
+    distribution already pins (``obs_var = 0`` observed twice): they carry no information
+    beyond round-off and are dropped, so repeated exact observations never divide by it and
+    the covariance stays positive semi-definite. Returns the solution, ``log pdet S`` and
+    the rank, per batch member.
+    """
+    eigval, eigvec = np.linalg.eigh(S)
+    kept = eigval > (1e-6 * scale)[:, None]
+    safe = np.where(kept, eigval, 1.0)
+    solved = np.matmul(eigvec * np.where(kept, 1.0 / safe, 0.0)[:, None, :], np.matmul(np.swapaxes(eigvec, 1, 2), rhs))
+    return solved, np.log(safe).sum(axis=1), kept.sum(axis=1)
+
+
 class OnlineAdapter:
     """Recursive Bayesian adaptation of a ProMP to the observed steps of an ongoing movement.
 
     Each :meth:`update` conditions the weight distribution ``N(μ, Σ)`` on one observed step
     ``y = Ψ w + v``, ``v ~ N(0, R)``, where ``Ψ`` picks the observed dimensions of ``Φ(z)``
-    (paper eq. 4). In Kalman form, with ``P = Σ Ψᵀ`` and ``S = Ψ P + R``::
+    (paper eq. 4). In Kalman form, with ``P = Σ Ψᵀ``, ``S = Ψ P + R`` and ``L = P S⁻¹``::
 
-        μ ← μ + P S⁻¹ (y - Ψ μ),    Σ ← Σ - P S⁻¹ Pᵀ
+        μ ← μ + L (y - Ψ μ),    Σ ← Σ - L Pᵀ - (P - L S) Lᵀ
 
-    a rank-``d`` update (``d`` observed dimensions) costing ``O((D·K)² d)``, with no refit.
-    After ``k`` updates the distribution equals one batch :meth:`ProMP.condition` on the
-    same ``k`` points with variance ``obs_var``. The ProMP given is never modified.
+    The covariance update is Joseph's form ``(I - LΨ) Σ (I - LΨ)ᵀ + L R Lᵀ`` written with
+    rank-``d`` products (``d`` observed dimensions, cost ``O((D·K)² d)``, no refit): it is
+    insensitive to round-off in ``L``, and with a pseudo-inverse of ``S`` that drops the
+    directions an exact observation (``obs_var = 0``) already pinned, the covariance stays
+    symmetric positive semi-definite over any number of updates. Without drift, ``k``
+    updates equal one batch :meth:`ProMP.condition` on the same points with variance
+    ``obs_var``. The ProMP given is never modified.
+
+    **Drift** (``drift``). Exact conditioning can only move the movement inside the span of
+    the demonstrations. With drift the weights follow a random walk between updates,
+    ``w ← w + η``, ``η ~ N(0, q Δz Σ_w)`` (``Δz`` the phase since the last update, ``Σ_w``
+    the prior's weight covariance, so the walk stays in directions the demonstrations
+    vary in): over a whole movement the weights may wander by ``√q`` prior standard
+    deviations, and old observations are gradually forgotten. ``drift="auto"`` estimates
+    ``q`` online by covariance matching (adaptive Kalman filtering, Mehra 1972): ``q`` is
+    the least-squares solution, over the innovations of the last ``2 %`` of the movement
+    (exponentially weighted), of ``‖y - Ψμ‖² = tr S⁰ + q Δz tr(Ψ Σ_w Ψᵀ)``, where ``S⁰``
+    is the innovation covariance without the new drift, clipped at 0. An execution that
+    follows the demonstrations keeps ``q`` near 0; one that departs from them raises it
+    until the innovations are explained.
+
+    **Disturbance detector.** After each update the normalised innovations squared
+    ``νᵀ S⁻¹ ν`` of the updates in the last ``2 %`` of the movement are summed and tested
+    against their ``χ²`` distribution (degrees of freedom: the values observed) under the
+    demonstrated distribution (the filter without drift); each update where the test
+    fires appends ``(z, statistic)`` to :attr:`events_`. An update ``Δz`` after the last
+    one is tested at level ``alpha Δz``, so that by the union bound an execution that
+    follows the demonstrations raises a false alarm with probability at most ``alpha``
+    over a whole movement, however often it is observed.
 
     **Phase estimation** (``phase_estimation=True``). When the movement runs faster or
     slower than the demonstrations, :meth:`update` takes the *time* since the start of the
@@ -49,14 +104,19 @@ class OnlineAdapter:
     log-likelihood ``log N(y; Ψμ, S)``; these sum to the exact marginal likelihood
     ``log p(y_1..k | α)``. ``speed_`` is the most likely speed (uniform prior over the grid),
     and :attr:`promp`, :meth:`mean` and :meth:`var` describe that speed's posterior. An
-    update then costs ``len(speeds)`` plain updates.
+    update then costs ``len(speeds)`` plain updates. Phase estimation uses exact
+    conditioning (``drift`` must be 0).
 
     Parameters
     ----------
     promp : ProMP
         A fitted ProMP (the prior).
     obs_var : float or array-like of shape (D,), optional
-        Variance ``R`` of an observation, per dimension. Default: ``promp.noise_var_``.
+        Variance ``R`` of an observation, per dimension (``>= 0``). Default: ``promp.noise_var_``.
+    drift : float or "auto"
+        Drift rate ``q >= 0`` of the weights (0: exact conditioning), or ``"auto"``.
+    alpha : float
+        False-alarm probability of the disturbance detector over a whole movement, in ``(0, 1)``.
     phase_estimation : bool
         If True, :meth:`update` takes times and estimates the speed (see above).
     duration : float
@@ -70,6 +130,10 @@ class OnlineAdapter:
         The ProMP given (never modified).
     n_updates_ : int
         Observations folded in since the last :meth:`reset`.
+    drift_ : float
+        The drift rate in use (the current estimate with ``drift="auto"``).
+    events_ : list of (float, float)
+        ``(z, statistic)`` for every update where the disturbance detector fired.
     speed_ : float
         Current speed estimate (1.0 without phase estimation).
     """
@@ -78,12 +142,16 @@ class OnlineAdapter:
         self,
         promp: ProMP,
         obs_var: Any = None,
+        drift: float | str = 0.0,
+        alpha: float = 0.05,
         phase_estimation: bool = False,
         duration: float = 1.0,
         speeds: Any = None,
     ) -> None:
         self.prior = promp
         self.obs_var = obs_var
+        self.drift = drift
+        self.alpha = alpha
         self.phase_estimation = phase_estimation
         self.duration = duration
         self.speeds = speeds
@@ -107,17 +175,32 @@ class OnlineAdapter:
             if np.any(noise < 0):
                 raise ValidationError(f"obs_var must be non-negative, got a minimum of {noise.min()!r}")
         self._R = noise
+        self._auto = isinstance(self.drift, str)
+        if self._auto and self.drift != "auto":
+            raise ValidationError(f"drift must be a non-negative number or 'auto', got {self.drift!r}")
+        self.drift_ = 0.0 if self._auto else check_real(self.drift, "drift", minimum=0.0)
+        self._alpha = check_real(self.alpha, "alpha", minimum=0.0, maximum=1.0, strict=True)
+        if self._alpha >= 1.0:
+            raise ValidationError(f"alpha must be < 1, got {self._alpha}")
+        self._prior_cov = np.array(promp.weight_cov_, dtype=np.float64, order="C")
+        blocks = np.einsum("dkdl->dkl", self._prior_cov.reshape(n_dims, n_basis, n_dims, n_basis))
+        self._prior_spread = np.linalg.eigvalsh(blocks)[:, -1]  # per dimension: φᵀ Σ_dd φ <= this ‖φ‖²
         self._mean = np.array(promp.weight_mean_, dtype=np.float64, order="C")
-        self._cov = np.array(promp.weight_cov_, dtype=np.float64, order="C")
-        self._cov_rows = self._cov.reshape(n_dims * n_basis * n_dims, n_basis)  # a view, for Σ Ψᵀ
         basis = promp.basis_
         self._centers = np.asarray(basis.centers, dtype=np.float64)
         self._inv_width = 1.0 / float(basis.width)
         self._normalized = bool(basis.normalized)
         self._posterior: ProMP | None = None
+        self._last_z = 0.0
+        self._window: deque[tuple[float, float, int]] = deque()  # (z, NIS, dof) of the detector's window
+        self._statistic, self._dofs, self._tested_z = 0.0, 0, 0.0
+        self._thresholds: dict[tuple[int, float], float] = {}
+        self.events_: list[tuple[float, float]] = []
         self.n_updates_ = 0
         self.speed_ = 1.0
         if self.phase_estimation:
+            if self._auto or self.drift_ > 0:
+                raise ValidationError("phase_estimation uses exact conditioning: drift must be 0")
             self._duration = check_real(self.duration, "duration", minimum=0.0, strict=True)
             grid = np.geomspace(0.5, 2.0, 31) if self.speeds is None else check_finite_array(self.speeds, "speeds", ndim=1)
             if grid.size == 0 or np.any(grid <= 0):
@@ -125,45 +208,95 @@ class OnlineAdapter:
             self._speeds = grid
             self._loglik = np.zeros(grid.size)
             self._bank_mean = np.repeat(self._mean[None], grid.size, axis=0)
-            self._bank_cov = np.repeat(self._cov[None], grid.size, axis=0)
+            self._bank_cov = np.repeat(self._prior_cov[None], grid.size, axis=0)
+            self._bank_drift = np.zeros(grid.size)
             self._select(int(np.argmin(np.abs(np.log(grid)))))
+        else:
+            # one filter per drift rate; "auto" selects among them by predictive likelihood
+            self._rates = np.array(_AUTO_RATES if self._auto else [self.drift_])
+            self._loglik = np.zeros(self._rates.size)
+            self._bank_mean = np.repeat(self._mean[None], self._rates.size, axis=0)
+            self._bank_cov = np.repeat(self._prior_cov[None], self._rates.size, axis=0)
+            self._bank_drift = np.zeros(self._rates.size)
+            self._best = 0
         return self
 
     # ------------------------------------------------------------------ hot path
-    def _basis_row(self, z: float) -> np.ndarray:
-        u = (z - self._centers) * self._inv_width
-        row = -0.5 * u * u
+    def _basis_rows(self, phases: np.ndarray) -> np.ndarray:
+        u = (phases[:, None] - self._centers[None]) * self._inv_width
+        rows = -0.5 * u * u
         if self._normalized:
-            row -= row.max()
-            np.exp(row, out=row)
-            row /= row.sum()
-            return row
-        return np.exp(row, out=row)
+            rows -= rows.max(axis=1, keepdims=True)
+        np.exp(rows, out=rows)
+        if self._normalized:
+            rows /= rows.sum(axis=1, keepdims=True)
+        return rows
 
-    def _fold(self, z: float, y: np.ndarray, sel: np.ndarray | None) -> None:
-        phi = self._basis_row(z)
-        gain_in = (self._cov_rows @ phi).reshape(-1, self._D)  # P = Σ Ψᵀ for every dimension, (D·K, D)
-        mean2 = self._mean.reshape(self._D, self._K)
-        if sel is None:
-            cross = gain_in
-            innovation = y - mean2 @ phi
-            noise = self._R
-        else:
-            cross = gain_in[:, sel]
-            innovation = y - mean2[sel] @ phi
-            noise = self._R[sel]
-        d = cross.shape[1]
-        blocks = cross.reshape(self._D, self._K, d)
-        S = phi @ blocks if sel is None else phi @ blocks[sel]  # Ψ Σ Ψᵀ, (d, d)
-        S.flat[:: d + 1] += noise
-        rhs = np.empty((d, cross.shape[0] + 1))
-        rhs[:, :-1] = cross.T
-        rhs[:, -1] = innovation
-        solved = np.linalg.solve(S, rhs)  # S⁻¹ [Pᵀ | y - Ψμ]
-        self._mean += cross @ solved[:, -1]
-        self._cov -= cross @ solved[:, :-1]
+    def _fold_bank(self, phi: np.ndarray, y: np.ndarray, sel: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One Joseph-form update of every bank member ``(M,)`` at its basis row ``phi`` ``(M, K)``.
+
+        Returns the predictive log-likelihoods, the normalised innovations squared and the
+        ranks of the innovation covariances, per member.
+        """
+        n_dims, n_basis = self._D, self._K
+        n_members, n_weights = self._bank_mean.shape
+        dims = slice(None) if sel is None else sel
+        cross = np.matmul(self._bank_cov.reshape(n_members, n_weights * n_dims, n_basis), phi[:, :, None])
+        cross = cross.reshape(n_members, n_weights, n_dims)[:, :, dims]  # C Ψᵀ, (M, D·K, d)
+        if self._bank_drift[-1] > 0:  # Σ = C + a Σ_w: the drift's part of P = Σ Ψᵀ
+            drift_cross = (self._prior_cov.reshape(n_weights * n_dims, n_basis) @ phi[0]).reshape(n_weights, n_dims)[:, dims]
+            cross = cross + self._bank_drift[:, None, None] * drift_cross
+        d = cross.shape[2]
+        blocks = cross.reshape(n_members, n_dims, n_basis, d)[:, dims]
+        S = np.einsum("ak,ajkl->ajl", phi, blocks)
+        S = 0.5 * (S + np.swapaxes(S, 1, 2))
+        S.reshape(n_members, -1)[:, :: d + 1] += self._R[dims]
+        predicted = np.einsum("ajk,ak->aj", self._bank_mean.reshape(n_members, n_dims, n_basis)[:, dims], phi)
+        innovation = y - predicted
+        # a bound on the prior predictive variance at these phases: the scale below which S vanishes
+        scale = self._prior_spread[dims].max() * np.einsum("ak,ak->a", phi, phi) + self._R[dims].max()
+        rhs = np.concatenate([np.swapaxes(cross, 1, 2), innovation[:, :, None]], axis=2)
+        solved, logdet, rank = _solve_innovations(S, rhs, np.maximum(scale, np.finfo(float).tiny))
+        gain = np.swapaxes(solved[:, :, :-1], 1, 2)  # L = P S⁺, (M, D·K, d)
+        nis = np.einsum("aj,aj->a", innovation, solved[:, :, -1])
+        self._bank_mean += np.einsum("aij,aj->ai", cross, solved[:, :, -1])
+        # Joseph's form: Σ - L Pᵀ - P Lᵀ + L S Lᵀ = Σ - L Uᵀ - U Lᵀ with U = P - L S / 2, one rank-2d product
+        half = cross - 0.5 * np.matmul(gain, S)
+        right = np.ascontiguousarray(np.swapaxes(np.concatenate([half, gain], axis=2), 1, 2))
+        self._bank_cov -= np.matmul(np.concatenate([gain, half], axis=2), right)
         self.n_updates_ += 1
         self._posterior = None
+        return -0.5 * (nis + logdet + rank * np.log(2.0 * np.pi)), nis, rank
+
+    def _drift(self, z: float) -> None:
+        """Add each bank member's random walk since the last update, ``q Δz Σ_w``.
+
+        A member's covariance is kept as ``C + a Σ_w``: the walk only grows the scalar ``a``,
+        and the updates act on ``C`` (a Kalman update subtracts the same term from either
+        form), so drifting costs no ``(D·K)²`` operation.
+        """
+        dz = abs(z - self._last_z)
+        self._last_z = z
+        self._bank_drift += self._rates * dz
+
+    def _detect(self, z: float, nis: float, dof: int) -> None:
+        """The χ² test of the innovations of the last 2 % of the movement, at level ``alpha Δz``."""
+        window = self._window
+        window.append((z, nis, dof))
+        self._statistic += nis
+        self._dofs += dof
+        while z - window[0][0] >= _WINDOW:
+            _, old_nis, old_dof = window.popleft()
+            self._statistic -= old_nis
+            self._dofs -= old_dof
+        level = self._alpha * max(abs(z - self._tested_z), 1e-6)  # the union bound over a movement is alpha
+        self._tested_z = z
+        key = (self._dofs, round(float(np.log10(level)), 2))
+        if self._dofs > 0:
+            if key not in self._thresholds:
+                self._thresholds[key] = float(chi2.isf(10.0 ** key[1], self._dofs))
+            if self._statistic > self._thresholds[key]:
+                self.events_.append((z, self._statistic))
 
     def update(self, z: Any, y: Any, dims: Any = None) -> OnlineAdapter:
         """Fold one observed step into the weight distribution.
@@ -191,50 +324,29 @@ class OnlineAdapter:
         if self.phase_estimation:
             if z < 0.0:
                 raise ValidationError(f"z (a time, with phase_estimation) must be >= 0, got {z!r}")
-            self._update_timed(z, y, sel)
+            phases = np.minimum(self._speeds * (z / self._duration), 1.0)
+            loglik, nis, rank = self._fold_bank(self._basis_rows(phases), y, sel)
+            self._loglik += loglik  # the sequential predictive likelihoods multiply to p(y_1..k | α)
+            best = int(np.argmax(self._loglik))
+            self._select(best)
+            self._detect(float(phases[best]), float(nis[best]), int(rank[best]))
             return self
         if not 0.0 <= z <= 1.0:
             raise ValidationError(f"z must be a phase in [0, 1], got {z!r}")
-        self._fold(z, y, sel)
+        self._drift(z)
+        loglik, nis, rank = self._fold_bank(np.repeat(self._basis_rows(np.array([z])), self._rates.size, axis=0), y, sel)
+        self._loglik += loglik
+        best = int(np.argmax(self._loglik))
+        self.drift_ = float(self._rates[best])
+        self._mean, self._best = self._bank_mean[best], best
+        self._detect(z, float(nis[0]), int(rank[0]))  # member 0: the lowest rate, exact conditioning for "auto"
         return self
 
     def _select(self, best: int) -> None:
         self.speed_ = float(self._speeds[best])
         self._mean = self._bank_mean[best]
-        self._cov = self._bank_cov[best]
+        self._best = best
         self._posterior = None
-
-    def _update_timed(self, t: float, y: np.ndarray, sel: np.ndarray | None) -> None:
-        """One Kalman update per candidate speed (batched), scoring each by its predictive likelihood."""
-        n_dims, n_basis = self._D, self._K
-        n_speeds, n_weights = self._bank_mean.shape
-        phases = np.minimum(self._speeds * (t / self._duration), 1.0)
-        u = (phases[:, None] - self._centers[None]) * self._inv_width
-        exponent = -0.5 * u * u
-        if self._normalized:
-            exponent -= exponent.max(axis=1, keepdims=True)
-        phi = np.exp(exponent)
-        if self._normalized:
-            phi /= phi.sum(axis=1, keepdims=True)
-        cross = np.matmul(self._bank_cov.reshape(n_speeds, n_weights * n_dims, n_basis), phi[:, :, None])
-        cross = cross.reshape(n_speeds, n_weights, n_dims)
-        dims = slice(None) if sel is None else sel
-        cross = cross[:, :, dims]
-        d = cross.shape[2]
-        blocks = cross.reshape(n_speeds, n_dims, n_basis, d)[:, dims]
-        S = np.einsum("ak,ajkl->ajl", phi, blocks)
-        S[:, np.arange(d), np.arange(d)] += self._R[dims]
-        predicted = np.einsum("ajk,ak->aj", self._bank_mean.reshape(n_speeds, n_dims, n_basis)[:, dims], phi)
-        rhs = np.concatenate([np.swapaxes(cross, 1, 2), (y - predicted)[:, :, None]], axis=2)
-        solved = np.linalg.solve(S, rhs)  # S⁻¹ [Pᵀ | y - Ψμ] per speed
-        _, logdet = np.linalg.slogdet(S)
-        innovation = y - predicted
-        # log N(y; Ψμ, S): the sequential predictive likelihoods multiply to p(y_1..k | α)
-        self._loglik -= 0.5 * (np.einsum("aj,aj->a", innovation, solved[:, :, -1]) + logdet)
-        self._bank_mean += np.einsum("aij,aj->ai", cross, solved[:, :, -1])
-        self._bank_cov -= np.matmul(cross, solved[:, :, :-1])
-        self.n_updates_ += 1
-        self._select(int(np.argmax(self._loglik)))
 
     # --------------------------------------------------------------- prediction
     def phase_at(self, t: float) -> float:
@@ -247,9 +359,37 @@ class OnlineAdapter:
     def promp(self) -> ProMP:
         """The current posterior as a new ProMP (same basis and noise as the prior)."""
         if self._posterior is None:
-            cov = 0.5 * (self._cov + self._cov.T)
-            self._posterior = self.prior.with_distribution(self._mean.copy(), cov)
+            cov = self._bank_cov[self._best] + self._bank_drift[self._best] * self._prior_cov
+            # PSD up to round-off relative to the prior, which a tiny posterior need not pass as
+            # a user-given covariance would: built directly, not through with_distribution
+            self._posterior = self.prior._derived(self._mean.copy(), cov)
         return self._posterior
+
+    def avoid(self, centers: Any, radii: Any, margin: float = 0.0, z_now: float | None = None) -> ProMP:
+        """Re-plan the rest of the movement around obstacles that appeared while it runs.
+
+        From the current posterior, the position and velocity at ``z_now`` (default: the
+        phase of the last update) are held exactly, and :func:`avoid_obstacles` moves the
+        mean of the remainder, phases ``z_now..1``, out of the obstacles with the smallest
+        Mahalanobis change; the observations folded in so far are kept, and later updates
+        go on from the re-planned mean. Returns the re-planned posterior (also
+        :attr:`promp`); raises :class:`~segpromp.exceptions.InfeasibleError` when the
+        remainder cannot clear the obstacles.
+        """
+        if self.phase_estimation:
+            raise ValidationError("avoid needs phases: it is not available with phase_estimation=True")
+        z_now = self._last_z if z_now is None else check_real(z_now, "z_now", minimum=0.0, maximum=1.0)
+        posterior = self.promp
+        at = np.array([z_now])
+        weights = posterior.weight_mean_.reshape(self._D, self._K)
+        position = posterior.basis_(at) @ weights.T
+        velocity = posterior.basis_.derivative(at) @ weights.T
+        held = posterior.condition(at, position, var=0.0).condition(at, velocity, var=0.0, derivative=1)
+        remainder = z_now + (1.0 - z_now) * phase_grid(200)
+        replanned = avoid_obstacles(held, centers, radii, margin=margin, z=remainder)
+        self._bank_mean += replanned.weight_mean_ - posterior.weight_mean_
+        self._posterior = None
+        return self.promp
 
     def mean(self, z: Any) -> np.ndarray:
         """Posterior mean trajectory at phases ``z``, ``(T, D)``."""
@@ -338,6 +478,33 @@ def _run_direction(diff: np.ndarray, dist: np.ndarray, positions: np.ndarray, st
     return normal / norm
 
 
+def _pinned_phases(promp: ProMP, n_coords: int) -> np.ndarray:
+    """Phases where the distribution pins the first ``n_coords`` coordinates (zero variance).
+
+    No weight mean within the distribution can move the trajectory there, so these phases
+    must be clear whatever phases the caller checks. Found as the local minima of the summed
+    variance on a fine grid, refined by a bounded scalar minimisation, that fall below
+    ``1e-12`` of its largest value.
+    """
+    from scipy.optimize import minimize_scalar
+
+    grid = phase_grid(1001)
+
+    def spread(z: float | np.ndarray) -> np.ndarray:
+        return promp.var(np.atleast_1d(z))[:, :n_coords].sum(axis=1)
+
+    values = spread(grid)
+    floor = 1e-12 * max(float(values.max()), np.finfo(float).tiny)
+    minima = np.flatnonzero((values <= np.roll(values, 1)) & (values <= np.roll(values, -1)))
+    pinned = []
+    for i in minima:
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+        best = minimize_scalar(lambda z: float(spread(z)[0]), bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
+        if best.fun <= floor:
+            pinned.append(float(best.x))
+    return np.array(pinned)
+
+
 def avoid_obstacles(
     promp: ProMP,
     centers: Any,
@@ -353,8 +520,10 @@ def avoid_obstacles(
     Finds the weight mean ``w`` closest to the original ``μ`` in Mahalanobis distance,
     ``min (w - μ)ᵀ Σ⁻¹ (w - μ)``, such that the mean trajectory keeps at least
     ``radius + margin`` from every obstacle centre at every phase in ``z``, in the first
-    ``len(center)`` dimensions (an interval ``[c - r, c + r]`` in 1-D). The covariance is
-    kept, so the band moves with the mean.
+    ``len(center)`` dimensions (an interval ``[c - r, c + r]`` in 1-D), and at every phase
+    where the distribution pins the trajectory exactly (an exact via-point: no weight mean
+    can move it there, so it must be clear). The covariance is kept, so the band moves with
+    the mean.
 
     The non-convex constraints ``‖p(z_i) - c‖ ≥ ρ`` are handled by sequential convex
     programming: at the current mean, each is replaced by the tangent half-space
@@ -415,8 +584,8 @@ def avoid_obstacles(
     margin = check_real(margin, "margin", minimum=0.0)
     max_iter = check_int(max_iter, "max_iter", minimum=1)
     tol = check_real(tol, "tol", minimum=0.0)
-    phases = check_phase(z, default_steps=200)
     n_coords = c.shape[1]
+    phases = np.union1d(check_phase(z, default_steps=200), _pinned_phases(promp, n_coords))
     n_sub = n_coords * n_basis
     need = r + margin
     target = need * (1.0 + 1e-7) + 1e-12  # a hair inside, so round-off never ends in contact
