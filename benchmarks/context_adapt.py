@@ -12,6 +12,15 @@ Prints one JSON document:
   from an onset in [0.3, 0.55] on by uniform(-1, 1)), adapted online step by step; after 60 %
   observed, RMSE of the predicted remainder (adapted / unadapted) against the truth (target:
   at least 2x closer), plus the built-in demo case (onset 0.4, factor 0.5).
+* ``drift`` (issue 17): a ProMP of 40 demonstrations of ``a sin(t)``, ``a`` uniform in 0.7-1.3;
+  executions at an amplitude of that range, disturbed from an onset uniform in 20-50 % in a way
+  no demonstration showed (``scale``: times uniform(0.3, 0.7), the issue's protocol; ``offset``;
+  ``slowed``: half speed) or not (``none``); 20 of each, 60 % observed. Remainder RMSE,
+  unadapted over ``drift="auto"`` (target at least 2x on ``scale``) and over exact conditioning;
+  ``auto`` over exact on ``none`` (no harm: at most 1.1); the detector: fraction of disturbed
+  executions where it fires within 5 % of the movement after the onset (target 90 %) and of
+  undisturbed ones where it fires at all (target at most 5 %).
+* ``replanning``: ``OnlineAdapter.avoid`` for D = 3, K = 20 and three obstacles (target 10 ms).
 * ``latency``: D = 7, K = 20: one ``OnlineAdapter.update`` with all dimensions observed,
   median and 99th percentile (targets 100 µs and 1 ms), BLAS limited to one thread as in a
   control loop; the peer figure is movement_primitives 0.9.1 ``condition_position`` for one
@@ -134,6 +143,99 @@ def disturbance(n_runs: int) -> dict[str, Any]:
     }
 
 
+# ------------------------------------------------------------------ disturbances no demonstration showed
+def amplitude_family(n: int, rng: np.random.RandomState, n_steps: int = 1000) -> np.ndarray:
+    """The paper's base path ``sin(t)``, ``t ∈ [0, 4π]``, at amplitudes uniform in 0.7-1.3, noise 0.1."""
+    t = np.linspace(0.0, 4 * np.pi, n_steps)
+    return np.stack([rng.uniform(0.7, 1.3) * np.sin(t) + 0.1 * rng.normal(size=n_steps) for _ in range(n)])
+
+
+def disturbed_execution(kind: str, rng: np.random.RandomState, n_steps: int = 1000) -> tuple[np.ndarray, np.ndarray, float]:
+    """One execution at an amplitude of the demonstrated range, disturbed from an onset uniform in 20-50 %.
+
+    ``scale``: the motion is multiplied by uniform(0.3, 0.7) (the issue's protocol); ``offset``: it is
+    shifted by ±uniform(0.3, 0.7); ``slowed``: its phase runs at half speed; ``none``: undisturbed.
+    Returns the noisy execution, the clean one and the onset (as a fraction of the movement).
+    """
+    t = np.linspace(0.0, 4 * np.pi, n_steps)
+    amplitude, onset = rng.uniform(0.7, 1.3), rng.uniform(0.2, 0.5)
+    k = int(round(onset * n_steps))
+    clean = amplitude * np.sin(t)
+    if kind == "scale":
+        clean[k:] *= rng.uniform(0.3, 0.7)
+    elif kind == "offset":
+        clean[k:] += rng.choice([-1.0, 1.0]) * rng.uniform(0.3, 0.7)
+    elif kind == "slowed":
+        clean[k:] = amplitude * np.sin(t[k] + 0.5 * (t[k:] - t[k]))
+    return clean + 0.1 * rng.normal(size=n_steps), clean, onset
+
+
+def drift(n_runs: int) -> dict[str, Any]:
+    """Issue 17: a ProMP of 40 amplitude demonstrations, executions it never saw; observe 60 %."""
+    promp = sp.ProMP(n_basis=20).fit(amplitude_family(40, np.random.RandomState(0))[:, :, None])
+    z = sp.phase_grid(1000)
+    observed = 600
+    out: dict[str, Any] = {"n_runs": n_runs, "observed_fraction": 0.6, "n_demos": 40, "n_basis": 20}
+    for seed, kind in enumerate(["none", "scale", "offset", "slowed"]):
+        rng = np.random.RandomState(10 + seed)
+        ratios, exact_ratios, harm, detected, alarmed = [], [], [], [], []
+        for run in range(n_runs):
+            progress(f"drift: {kind} execution {run + 1}/{n_runs}")
+            y, clean, onset = disturbed_execution(kind, rng)
+            auto, exact = sp.OnlineAdapter(promp, drift="auto"), sp.OnlineAdapter(promp)
+            for zi, yi in zip(z[:observed], y[:observed]):
+                auto.update(zi, yi[None])
+                exact.update(zi, yi[None])
+            rest, truth = z[observed:], clean[observed:]
+            unadapted = float(np.sqrt(np.mean((promp.mean(rest)[:, 0] - truth) ** 2)))
+            error_auto = float(np.sqrt(np.mean((auto.mean(rest)[:, 0] - truth) ** 2)))
+            error_exact = float(np.sqrt(np.mean((exact.mean(rest)[:, 0] - truth) ** 2)))
+            ratios.append(unadapted / error_auto)
+            exact_ratios.append(unadapted / error_exact)
+            harm.append(error_auto / error_exact)
+            alarms = [zi for zi, _ in auto.events_]
+            alarmed.append(bool(alarms))
+            detected.append(any(onset <= zi <= onset + 0.05 for zi in alarms))
+        entry = {
+            "median_ratio_unadapted_over_auto": float(np.median(ratios)),
+            "median_ratio_unadapted_over_exact": float(np.median(exact_ratios)),
+            "median_ratio_auto_over_exact": float(np.median(harm)),
+        }
+        if kind == "none":
+            entry["false_alarm_fraction"] = float(np.mean(alarmed))
+        else:
+            entry["detected_within_5_percent_fraction"] = float(np.mean(detected))
+        out[kind] = entry
+    out["targets"] = {
+        "scale_median_ratio_unadapted_over_auto_min": 2.0,
+        "none_median_ratio_auto_over_exact_max": 1.1,
+        "detected_within_5_percent_fraction_min": 0.9,
+        "false_alarm_fraction_max": 0.05,
+    }
+    return out
+
+
+def replanning(n_repeats: int) -> dict[str, Any]:
+    """``OnlineAdapter.avoid`` at D = 3, K = 20, three obstacles appearing mid-way on the remaining path."""
+    rng = np.random.RandomState(4)
+    z = sp.phase_grid(100)
+    base = np.stack([z, np.sin(np.pi * z), 0.5 * z**2], axis=-1)
+    demos = base[None] * (1 + 0.1 * rng.normal(size=(20, 1, 3))) + 0.01 * rng.normal(size=(20, 100, 3))
+    promp = sp.ProMP(n_basis=20).fit(demos)
+    centers = promp.mean(np.array([0.6, 0.75, 0.9]))
+    times, clearances = [], []
+    for _ in range(n_repeats):
+        adapter = sp.OnlineAdapter(promp, drift="auto")
+        for zi, yi in zip(z[:50], promp.mean(z[:50])):
+            adapter.update(zi, yi)
+        start = time.perf_counter()
+        replanned = adapter.avoid(centers, 0.05, z_now=z[49])
+        times.append(time.perf_counter() - start)
+        rest = replanned.mean(z[49] + (1 - z[49]) * sp.phase_grid(200))
+        clearances.append(float((np.linalg.norm(rest[:, None] - centers[None], axis=2) - 0.05).min()))
+    return {"ms_median": 1e3 * float(np.median(times)), "min_clearance": float(min(clearances)), "target_ms": 10.0}
+
+
 # ------------------------------------------------------------------ latency
 def latency(n_updates: int, n_peer: int) -> dict[str, Any]:
     from movement_primitives.promp import ProMP as PeerProMP
@@ -162,6 +264,8 @@ def latency(n_updates: int, n_peer: int) -> dict[str, Any]:
         adapter = sp.OnlineAdapter(promp, obs_var=1e-4)
         timed_updates(adapter, 200)  # warm-up
         ours = timed_updates(adapter, n_updates)
+        progress("latency: drift='auto' updates")
+        auto = timed_updates(sp.OnlineAdapter(promp, obs_var=1e-4, drift="auto"), max(n_updates // 4, 500))
         progress("latency: phase-estimating updates (31 speeds)")
         estimating = sp.OnlineAdapter(promp, obs_var=1e-4, phase_estimation=True)
         est = timed_updates(estimating, max(n_updates // 20, 100))
@@ -188,6 +292,8 @@ def latency(n_updates: int, n_peer: int) -> dict[str, Any]:
         "update_us_median": float(np.median(ours)),
         "update_us_p99": float(np.percentile(ours, 99)),
         "update_us_p99_9": float(np.percentile(ours, 99.9)),
+        "drift_auto_update_us_median": float(np.median(auto)),
+        "drift_auto_update_us_p99": float(np.percentile(auto, 99)),
         "phase_estimation_update_us_median": float(np.median(est)),
         "phase_estimation_update_us_p99": float(np.percentile(est, 99)),
         "peer_movement_primitives_condition_position_us_median": float(np.median(peer_times)),
@@ -289,6 +395,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "benchmark": "context_adapt",
         "context": context(25, 40) if args.quick else context(40, 100),
         "disturbance": disturbance(6 if args.quick else 20),
+        "drift": drift(6 if args.quick else 20),
+        "replanning": replanning(5 if args.quick else 25),
         "latency": latency(3000, 200) if args.quick else latency(20000, 1000),
         "avoidance": avoidance(5 if args.quick else 25),
     }

@@ -276,7 +276,9 @@ def test_built_in_adaptation_demo_tracks_the_disturbance(tmp_path) -> None:
     from segpromp.adapt_demo import run_adapt_demo
 
     summary = run_adapt_demo(out_dir=tmp_path, verbose=False)
-    assert summary["improvement"] >= 2.0
+    assert summary["improvement"] >= 2.0 and summary["rmse_adapted"] * 2.0 <= summary["rmse_exact"]
+    assert summary["drift"] > 0 and 0.4 <= summary["detector_first_fired_at"] <= 0.45
+    assert summary["obstacle"]["replanned_clearance"] >= -1e-3
     assert (tmp_path / "adapt.png").stat().st_size > 0
     assert (tmp_path / "adapt_summary.json").exists()
     assert summary["gif"] is None

@@ -496,6 +496,7 @@ def _pinned_phases(promp: ProMP, n_coords: int) -> np.ndarray:
     values = spread(grid)
     floor = 1e-12 * max(float(values.max()), np.finfo(float).tiny)
     minima = np.flatnonzero((values <= np.roll(values, 1)) & (values <= np.roll(values, -1)))
+    minima = minima[values[minima] <= 1e-4 * values.max()]  # near a pinned phase the variance is tiny
     pinned = []
     for i in minima:
         lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]

@@ -1,11 +1,12 @@
-"""The online-adaptation demonstration behind ``segpromp adapt``: disturbed paper trajectories.
+"""The online-adaptation demonstration behind ``segpromp adapt``: disturbances no demonstration showed.
 
-The paper's disturbances (Algorithm 2) multiply a window of the sinusoid by a factor drawn
-from ``uniform(-1, 1)``. Here an obstacle that appears during the movement scales
-everything from its onset to the end, so that what was observed says something about what
-is still to come. A ProMP learned from such executions knows *that* an obstacle may scale
-the rest of the motion; :class:`~segpromp.adapt.OnlineAdapter` infers online *when* and
-*by how much* in the execution at hand.
+The ProMP is learned from demonstrations of the paper's base path ``sin(t)`` at amplitudes
+between 0.7 and 1.3. The execution is then disturbed in a way none of them shows: an
+obstacle halves the motion from 40 % of the way on (:func:`disturbed_paper_trajectory`, as
+in the paper's Algorithm 2, where disturbances scale windows of the path). The
+:class:`~segpromp.adapt.OnlineAdapter` lets its weights drift (``drift="auto"``), its
+detector reports when the execution leaves the demonstrated distribution, and when a new
+obstacle appears on the predicted path the remainder is re-planned around it.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from .datasets import paper_trajectory
 from .exceptions import ValidationError
 from .promp import ProMP
 
-__all__ = ["disturbed_paper_trajectory", "disturbed_paper_family", "run_adapt_demo"]
+__all__ = ["amplitude_family", "disturbed_paper_trajectory", "disturbed_paper_family", "run_adapt_demo"]
 
 
 def disturbed_paper_trajectory(
@@ -92,6 +93,32 @@ def disturbed_paper_family(
     return runs[0][0], np.stack([r[1] for r in runs]), np.stack([r[2] for r in runs])
 
 
+def amplitude_family(
+    n_demos: int = 40,
+    num_points: int = 1000,
+    amplitude_range: tuple[float, float] = (0.7, 1.3),
+    noise_level: float = 0.1,
+    random_state: Any = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Undisturbed demonstrations: the paper's ``sin(t)``, ``t ∈ [0, 4π]``, at amplitudes uniform in ``amplitude_range``.
+
+    Returns
+    -------
+    t : ndarray of shape (T,)
+    Y : ndarray of shape (N, T)
+        The noisy demonstrations (Gaussian noise of standard deviation ``noise_level``).
+    clean : ndarray of shape (N, T)
+    """
+    n_demos = check_int(n_demos, "n_demos", minimum=1)
+    low = check_real(amplitude_range[0], "amplitude_range[0]")
+    high = check_real(amplitude_range[1], "amplitude_range[1]", minimum=low)
+    noise_level = check_real(noise_level, "noise_level", minimum=0.0)
+    rng = check_random_state(random_state)
+    t = np.linspace(0.0, 4.0 * np.pi, check_int(num_points, "num_points", minimum=2))
+    clean = rng.uniform(low, high, (n_demos, 1)) * np.sin(t)[None]
+    return t, clean + noise_level * rng.normal(size=clean.shape), clean
+
+
 def _load_model(model: Any) -> ProMP:
     if isinstance(model, ProMP):
         return model
@@ -111,13 +138,17 @@ def run_adapt_demo(
 ) -> dict[str, Any]:
     """Adapt a ProMP online to a disturbed execution; write the figure (and a GIF) and summarise.
 
-    Without ``model``, a ProMP (20 bases) is learned from 40 executions of
-    :func:`disturbed_paper_family` and adapted to :func:`disturbed_paper_trajectory`
-    (onset 0.4, factor 0.5, 1000 steps). With a ``model`` (a ProMP or a model file), the
-    execution is a sample of the model scaled by 0.5 from 40% of the movement on, plus its
-    observation noise. Each step is folded in with :class:`~segpromp.adapt.OnlineAdapter`;
-    after ``observed_fraction`` of the steps, the predicted remainder is compared with the
-    truth, against the unadapted prediction.
+    Without ``model``, a ProMP (20 bases) is learned from 40 demonstrations of
+    :func:`amplitude_family` and adapted to :func:`disturbed_paper_trajectory` (onset 0.4,
+    factor 0.5, 1000 steps), a disturbance none of them shows. With a ``model`` (a ProMP or
+    a model file), the execution is a sample of the model scaled by 0.5 from 40 % of the
+    movement on, plus its observation noise. Each step is folded in with an
+    :class:`~segpromp.adapt.OnlineAdapter` (``drift="auto"``); after ``observed_fraction``
+    of the steps, the predicted remainder is compared with the truth, against the
+    unadapted prediction and exact conditioning. Then an obstacle appears that the predicted
+    remainder reaches into (an interval of half-width 0.1 of the first dimension, centred
+    0.05 below its lowest point), and :meth:`~segpromp.adapt.OnlineAdapter.avoid` re-plans
+    the remainder around it.
 
     Parameters
     ----------
@@ -140,9 +171,10 @@ def run_adapt_demo(
     Returns
     -------
     dict
-        ``rmse_prior`` and ``rmse_adapted`` (remainder, against the noise-free execution),
-        their ratio ``improvement``, update latency ``update_us_median`` / ``update_us_p99``,
-        and the paths written.
+        ``rmse_prior``, ``rmse_exact`` and ``rmse_adapted`` (remainder, against the noise-free
+        execution), ``improvement`` (prior over adapted), the drift rate chosen, the phase at
+        which the detector first fired, the re-planned remainder's clearance, update latency
+        ``update_us_median`` / ``update_us_p99``, and the paths written.
     """
     observed_fraction = check_real(observed_fraction, "observed_fraction", minimum=0.0, maximum=1.0, strict=True)
     if observed_fraction >= 1.0:
@@ -160,12 +192,12 @@ def run_adapt_demo(
             print(f"[segpromp adapt] {message}", file=sys.stderr, flush=True)
 
     if model is None:
-        say("learning a ProMP from 40 disturbed paper trajectories")
-        _, Y, _ = disturbed_paper_family(40, 1000, random_state=rng)
+        say("learning a ProMP from 40 undisturbed demonstrations of amplitudes 0.7-1.3")
+        _, Y, _ = amplitude_family(40, 1000, random_state=rng)
         promp = ProMP(n_basis=20).fit(Y[:, :, None])
         _, executed, clean = disturbed_paper_trajectory(1000, onset=0.4, factor=0.5, random_state=rng)
         executed, clean = executed[:, None], clean[:, None]
-        source = "built-in disturbed paper trajectory"
+        source = "built-in paper trajectory, halved from 40 % on (no demonstration shows it)"
     else:
         promp = _load_model(model)
         n_steps = 500
@@ -177,10 +209,10 @@ def run_adapt_demo(
     n_steps = executed.shape[0]
     z = np.linspace(0.0, 1.0, n_steps)
     n_observed = int(round(observed_fraction * n_steps))
-    frame_at = set(np.linspace(1, n_steps, n_frames).round().astype(int).tolist())
+    frame_at = set(np.linspace(1, n_observed, n_frames).round().astype(int).tolist())
 
     prior = (promp.mean(z)[:, 0], np.sqrt(promp.var(z, noise=True)[:, 0]))
-    adapter = OnlineAdapter(promp)
+    adapter, exact = OnlineAdapter(promp, drift="auto"), OnlineAdapter(promp)
     frames: list[tuple[int, np.ndarray, np.ndarray]] = []
     latencies = np.empty(n_steps)
     snapshot = None
@@ -189,40 +221,62 @@ def run_adapt_demo(
         start = time.perf_counter_ns()
         adapter.update(z[i], executed[i])
         latencies[i] = (time.perf_counter_ns() - start) / 1e3
+        if i < n_observed:
+            exact.update(z[i], executed[i])
         if i + 1 in frame_at or i + 1 == n_observed:
             state = (i + 1, adapter.mean(z)[:, 0], np.sqrt(adapter.var(z, noise=True)[:, 0]))
             if i + 1 in frame_at:
                 frames.append(state)
             if i + 1 == n_observed:
-                snapshot = (state, adapter.mean(z[n_observed:]))
-
-    (_, post_mean, post_std), remainder = snapshot
+                snapshot = (state, adapter.mean(z[n_observed:]), adapter.drift_, list(adapter.events_))
+                break
+    (_, post_mean, post_std), remainder, drift_rate, events = snapshot
     truth = clean[n_observed:]
     rmse_prior = float(np.sqrt(np.mean((promp.mean(z[n_observed:]) - truth) ** 2)))
+    rmse_exact = float(np.sqrt(np.mean((exact.mean(z[n_observed:]) - truth) ** 2)))
     rmse_adapted = float(np.sqrt(np.mean((remainder - truth) ** 2)))
+
+    # an obstacle appears under the lowest point of the predicted remainder (an interval of the
+    # first dimension that it reaches into by half its width): re-plan the remainder around it
+    rest = z[n_observed - 1 :]
+    predicted_rest = adapter.mean(rest)[:, 0]
+    center = float(predicted_rest.min()) - 0.05
+    replanned = adapter.avoid([center], 0.1, z_now=float(z[n_observed - 1]))
+    replanned_rest = replanned.mean(rest)[:, 0]
+    clearance = float(np.min(np.abs(replanned_rest - center)) - 0.1)
     summary: dict[str, Any] = {
         "source": source,
         "n_steps": n_steps,
         "n_dims": int(promp.n_dims_),
         "observed_fraction": observed_fraction,
         "rmse_prior": rmse_prior,
+        "rmse_exact": rmse_exact,
         "rmse_adapted": rmse_adapted,
         "improvement": rmse_prior / max(rmse_adapted, np.finfo(float).tiny),
-        "update_us_median": float(np.median(latencies)),
-        "update_us_p99": float(np.percentile(latencies, 99)),
+        "drift": drift_rate,
+        "detector_first_fired_at": events[0][0] if events else None,
+        "disturbance_onset": 0.4,
+        "obstacle": {"center": center, "half_width": 0.1, "replanned_clearance": clearance},
+        "update_us_median": float(np.median(latencies[:n_observed])),
+        "update_us_p99": float(np.percentile(latencies[:n_observed], 99)),
     }
 
     from .plotting import animate_adaptation, plot_adaptation, save_figure
 
-    fig = plot_adaptation(z, executed[:, 0], n_observed, prior, (post_mean, post_std), truth=clean[:, 0])
+    alarms = [e[0] for e in events]
+    drawn = (rest, replanned_rest, (center - 0.1, center + 0.1))
+    fig = plot_adaptation(z, executed[:, 0], n_observed, prior, (post_mean, post_std), truth=clean[:, 0], events=alarms, replanned=drawn)
     summary["png"] = str(save_figure(fig, out_dir / "adapt.png"))
     summary["gif"] = None
     if animate is not None:
         say(f"writing the animation ({len(frames)} frames)")
-        summary["gif"] = str(animate_adaptation(z, executed[:, 0], frames, animate, prior, truth=clean[:, 0]))
+        summary["gif"] = str(
+            animate_adaptation(z, executed[:, 0], frames, animate, prior, truth=clean[:, 0], events=alarms, replanned=drawn)
+        )
     (out_dir / "adapt_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     say(
         f"remainder after {observed_fraction:.0%}: RMSE {rmse_adapted:.3f} adapted vs {rmse_prior:.3f} "
-        f"unadapted ({summary['improvement']:.1f}x)"
+        f"unadapted ({summary['improvement']:.1f}x) and {rmse_exact:.3f} by exact conditioning; detector fired at "
+        f"{summary['detector_first_fired_at']}; re-planned clearance {clearance:.3f}"
     )
     return summary

@@ -223,7 +223,17 @@ def plot_promp(
     return fig
 
 
-def _draw_adaptation(ax: Any, z: np.ndarray, executed: np.ndarray, n_observed: int, prior: tuple[np.ndarray, np.ndarray], posterior: tuple[np.ndarray, np.ndarray], truth: np.ndarray | None) -> None:
+def _draw_adaptation(
+    ax: Any,
+    z: np.ndarray,
+    executed: np.ndarray,
+    n_observed: int,
+    prior: tuple[np.ndarray, np.ndarray],
+    posterior: tuple[np.ndarray, np.ndarray],
+    truth: np.ndarray | None,
+    events: np.ndarray | None = None,
+    replanned: tuple[np.ndarray, np.ndarray, tuple[float, float]] | None = None,
+) -> None:
     ax.clear()
     _band(ax, z, prior[0], prior[1], "0.5", "prior", alpha=0.15)
     _band(ax, z, posterior[0], posterior[1], "C1", "adapted")
@@ -231,6 +241,14 @@ def _draw_adaptation(ax: Any, z: np.ndarray, executed: np.ndarray, n_observed: i
         ax.plot(z, truth, color="k", lw=0.8, ls="--", label="true execution")
     ax.plot(z[:n_observed], executed[:n_observed], ".", color="C0", ms=2, label="observed")
     ax.axvline(z[max(n_observed - 1, 0)], color="C0", lw=0.8)
+    seen = [] if events is None else [e for e in events if e <= z[max(n_observed - 1, 0)]]
+    if seen:
+        ax.plot(seen, np.full(len(seen), min(prior[0].min() - 2 * prior[1].max(), executed.min())), "|", color="C3",
+                ms=10, label="detector fired")
+    if replanned is not None:
+        rest, mean, (low, high) = replanned
+        ax.fill_between([rest[0], rest[-1]], low, high, color="C3", alpha=0.2, lw=0, label="obstacle")
+        ax.plot(rest, mean, color="C2", lw=2.0, label="re-planned remainder")
     ax.set_xlabel("phase z")
     ax.set_ylabel("value")
     ax.set_title(f"online adaptation: {n_observed} of {len(z)} steps observed")
@@ -245,10 +263,14 @@ def plot_adaptation(
     posterior: tuple[Any, Any],
     truth: Any = None,
     ax: Any = None,
+    events: Any = None,
+    replanned: tuple[Any, Any, tuple[float, float]] | None = None,
 ) -> Any:
     """One frame of the dynamic trajectory visualisation: the part of the execution observed so
     far, the prior prediction and the adapted prediction (``(mean, std)`` pairs of ``(T,)``
-    arrays) with their ±2σ bands, and optionally the true execution."""
+    arrays) with their ±2σ bands, and optionally the true execution, the phases where the
+    disturbance detector fired (``events``) and a re-planned remainder
+    ``(phases, mean, (low, high))`` around an obstacle interval."""
     fig, ax = _new_axes(ax)
     _draw_adaptation(
         ax,
@@ -258,6 +280,8 @@ def plot_adaptation(
         (np.asarray(prior[0]), np.asarray(prior[1])),
         (np.asarray(posterior[0]), np.asarray(posterior[1])),
         None if truth is None else np.asarray(truth),
+        None if events is None else np.asarray(events, dtype=float),
+        None if replanned is None else (np.asarray(replanned[0]), np.asarray(replanned[1]), replanned[2]),
     )
     return fig
 
@@ -270,11 +294,15 @@ def animate_adaptation(
     prior: tuple[Any, Any],
     truth: Any = None,
     fps: int = 8,
+    events: Any = None,
+    replanned: tuple[Any, Any, tuple[float, float]] | None = None,
 ) -> Path:
     """Write the dynamic trajectory visualisation as an animated GIF (pillow).
 
     ``frames`` is a list of ``(n_observed, mean, std)``: after ``n_observed`` steps, the adapted
-    prediction over all phases ``z``. Returns the path written.
+    prediction over all phases ``z``. Each frame marks the detector's ``events`` so far; the
+    last one also shows the ``replanned`` remainder, as in :func:`plot_adaptation`. Returns
+    the path written.
     """
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
@@ -287,9 +315,12 @@ def animate_adaptation(
     high = max(executed.max(), (prior_arrays[0] + 2 * prior_arrays[1]).max())
     fig, ax = plt.subplots(figsize=(8, 4))
 
+    event_array = None if events is None else np.asarray(events, dtype=float)
+
     def draw(index: int) -> list[Any]:
         n_observed, mean, std = frames[index]
-        _draw_adaptation(ax, z, executed, n_observed, prior_arrays, (np.asarray(mean), np.asarray(std)), truth_array)
+        last = replanned if index == len(frames) - 1 else None
+        _draw_adaptation(ax, z, executed, n_observed, prior_arrays, (np.asarray(mean), np.asarray(std)), truth_array, event_array, last)
         ax.set_ylim(low - 0.1 * (high - low), high + 0.1 * (high - low))
         return []
 
