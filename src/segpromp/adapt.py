@@ -38,21 +38,21 @@ _WINDOW = 0.02
 _AUTO_RATES = (0.0, 1.0, 10.0, 100.0)
 
 
-def _solve_innovations(S: np.ndarray, rhs: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``S⁺ rhs`` for a batch of symmetric PSD innovation covariances ``S`` ``(M, d, d)``.
+def _pseudo_inverse(S: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``S⁺`` for a batch of symmetric PSD innovation covariances ``S`` ``(M, d, d)`` (lower triangles read).
 
     Directions in which ``S`` vanishes (below ``1e-6 scale``, ``scale`` a bound on the prior
     predictive variance: a standard deviation under 1e-3 of the prior's) are values the
     distribution already pins (``obs_var = 0`` observed twice): they carry no information
     beyond round-off and are dropped, so repeated exact observations never divide by it and
-    the covariance stays positive semi-definite. Returns the solution, ``log pdet S`` and
-    the rank, per batch member.
+    the covariance stays positive semi-definite. Returns ``S⁺``, ``log pdet S`` and the rank,
+    per batch member.
     """
     eigval, eigvec = np.linalg.eigh(S)
     kept = eigval > (1e-6 * scale)[:, None]
-    safe = np.where(kept, eigval, 1.0)
-    solved = np.matmul(eigvec * np.where(kept, 1.0 / safe, 0.0)[:, None, :], np.matmul(np.swapaxes(eigvec, 1, 2), rhs))
-    return solved, np.log(safe).sum(axis=1), kept.sum(axis=1)
+    inverted = np.divide(1.0, eigval, out=np.zeros_like(eigval), where=kept)
+    logdet = np.log(eigval, out=np.zeros_like(eigval), where=kept).sum(axis=1)
+    return np.matmul(eigvec * inverted[:, None, :], np.swapaxes(eigvec, 1, 2)), logdet, kept.sum(axis=1)
 
 
 class OnlineAdapter:
@@ -184,7 +184,7 @@ class OnlineAdapter:
             raise ValidationError(f"alpha must be < 1, got {self._alpha}")
         self._prior_cov = np.array(promp.weight_cov_, dtype=np.float64, order="C")
         blocks = np.einsum("dkdl->dkl", self._prior_cov.reshape(n_dims, n_basis, n_dims, n_basis))
-        self._prior_spread = np.linalg.eigvalsh(blocks)[:, -1]  # per dimension: φᵀ Σ_dd φ <= this ‖φ‖²
+        self._prior_spread = float(np.linalg.eigvalsh(blocks)[:, -1].max())  # φᵀ Σ_dd φ <= this ‖φ‖², every d
         self._mean = np.array(promp.weight_mean_, dtype=np.float64, order="C")
         basis = promp.basis_
         self._centers = np.asarray(basis.centers, dtype=np.float64)
@@ -249,17 +249,15 @@ class OnlineAdapter:
         d = cross.shape[2]
         blocks = cross.reshape(n_members, n_dims, n_basis, d)[:, dims]
         S = np.einsum("ak,ajkl->ajl", phi, blocks)
-        S = 0.5 * (S + np.swapaxes(S, 1, 2))
         S.reshape(n_members, -1)[:, :: d + 1] += self._R[dims]
-        predicted = np.einsum("ajk,ak->aj", self._bank_mean.reshape(n_members, n_dims, n_basis)[:, dims], phi)
-        innovation = y - predicted
+        innovation = y - np.einsum("ajk,ak->aj", self._bank_mean.reshape(n_members, n_dims, n_basis)[:, dims], phi)
         # a bound on the prior predictive variance at these phases: the scale below which S vanishes
-        scale = self._prior_spread[dims].max() * np.einsum("ak,ak->a", phi, phi) + self._R[dims].max()
-        rhs = np.concatenate([np.swapaxes(cross, 1, 2), innovation[:, :, None]], axis=2)
-        solved, logdet, rank = _solve_innovations(S, rhs, np.maximum(scale, np.finfo(float).tiny))
-        gain = np.swapaxes(solved[:, :, :-1], 1, 2)  # L = P S⁺, (M, D·K, d)
-        nis = np.einsum("aj,aj->a", innovation, solved[:, :, -1])
-        self._bank_mean += np.einsum("aij,aj->ai", cross, solved[:, :, -1])
+        scale = self._prior_spread * (phi * phi).sum(axis=1) + self._R.max()
+        inverse, logdet, rank = _pseudo_inverse(S, scale)
+        gain = np.matmul(cross, inverse)  # L = P S⁺, (M, D·K, d)
+        weighted = np.einsum("ajl,al->aj", inverse, innovation)
+        nis = np.einsum("aj,aj->a", innovation, weighted)
+        self._bank_mean += np.einsum("aij,aj->ai", cross, weighted)
         # Joseph's form: Σ - L Pᵀ - P Lᵀ + L S Lᵀ = Σ - L Uᵀ - U Lᵀ with U = P - L S / 2, one rank-2d product
         half = cross - 0.5 * np.matmul(gain, S)
         right = np.ascontiguousarray(np.swapaxes(np.concatenate([half, gain], axis=2), 1, 2))
