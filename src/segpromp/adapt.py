@@ -12,6 +12,7 @@ smallest Mahalanobis change of its weights.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from typing import Any
 
@@ -52,7 +53,8 @@ def _pseudo_inverse(S: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.nd
     kept = eigval > (1e-6 * scale)[:, None]
     inverted = np.divide(1.0, eigval, out=np.zeros_like(eigval), where=kept)
     logdet = np.log(eigval, out=np.zeros_like(eigval), where=kept).sum(axis=1)
-    return np.matmul(eigvec * inverted[:, None, :], np.swapaxes(eigvec, 1, 2)), logdet, kept.sum(axis=1)
+    root = np.matmul(eigvec * np.sqrt(inverted)[:, None, :], np.swapaxes(eigvec, 1, 2))  # S^(-1/2), symmetric
+    return np.matmul(eigvec * inverted[:, None, :], np.swapaxes(eigvec, 1, 2)), logdet, kept.sum(axis=1), root
 
 
 class OnlineAdapter:
@@ -85,14 +87,17 @@ class OnlineAdapter:
     follows the demonstrations keeps ``q`` near 0; one that departs from them raises it
     until the innovations are explained.
 
-    **Disturbance detector.** After each update the normalised innovations squared
-    ``νᵀ S⁻¹ ν`` of the updates in the last ``2 %`` of the movement are summed and tested
-    against their ``χ²`` distribution (degrees of freedom: the values observed) under the
-    demonstrated distribution (the filter without drift); each update where the test
-    fires appends ``(z, statistic)`` to :attr:`events_`. An update ``Δz`` after the last
-    one is tested at level ``alpha Δz``, so that by the union bound an execution that
-    follows the demonstrations raises a false alarm with probability at most ``alpha``
-    over a whole movement, however often it is observed.
+    **Disturbance detector.** Under the demonstrated distribution (the filter without
+    drift) the whitened innovations ``S^(-1/2) ν`` of successive updates are independent
+    standard normal. Over the updates of the last ``2 %`` of the movement, two statistics
+    are tested against their ``χ²`` distributions: the normalised innovations squared
+    ``Σ νᵀ S⁻¹ ν`` (any departure; degrees of freedom: the values observed) and the squared
+    norm of the summed whitened innovations over their count (a persistent shift, which it
+    detects far sooner; one degree of freedom per dimension observed). Each update where
+    one fires appends ``(z, statistic)`` to :attr:`events_`. An update ``Δz`` after the
+    last one is tested at level ``alpha Δz / 2`` per statistic, so that by the union bound
+    an execution that follows the demonstrations raises a false alarm with probability at
+    most ``alpha`` over a whole movement, however often it is observed.
 
     **Phase estimation** (``phase_estimation=True``). When the movement runs faster or
     slower than the demonstrations, :meth:`update` takes the *time* since the start of the
@@ -133,7 +138,8 @@ class OnlineAdapter:
     drift_ : float
         The drift rate in use (the current estimate with ``drift="auto"``).
     events_ : list of (float, float)
-        ``(z, statistic)`` for every update where the disturbance detector fired.
+        ``(z, statistic)`` for every update where the disturbance detector fired (the
+        statistic of the test that fired).
     speed_ : float
         Current speed estimate (1.0 without phase estimation).
     """
@@ -192,8 +198,11 @@ class OnlineAdapter:
         self._normalized = bool(basis.normalized)
         self._posterior: ProMP | None = None
         self._last_z = 0.0
-        self._window: deque[tuple[float, float, int]] = deque()  # (z, NIS, dof) of the detector's window
-        self._statistic, self._dofs, self._tested_z = 0.0, 0, 0.0
+        self._window: deque[tuple[float, float, int, np.ndarray, np.ndarray]] = deque()  # the detector's window
+        # sums over the detector's window: NIS and its dof, whitened innovations and their counts
+        self._energy, self._energy_dof, self._shift, self._count = 0.0, 0, np.zeros(n_dims), np.zeros(n_dims)
+        self._all_observed = np.ones(n_dims)
+        self._tested_z = 0.0
         self._thresholds: dict[tuple[int, float], float] = {}
         self.events_: list[tuple[float, float]] = []
         self.n_updates_ = 0
@@ -253,7 +262,8 @@ class OnlineAdapter:
         innovation = y - np.einsum("ajk,ak->aj", self._bank_mean.reshape(n_members, n_dims, n_basis)[:, dims], phi)
         # a bound on the prior predictive variance at these phases: the scale below which S vanishes
         scale = self._prior_spread * (phi * phi).sum(axis=1) + self._R.max()
-        inverse, logdet, rank = _pseudo_inverse(S, scale)
+        inverse, logdet, rank, root = _pseudo_inverse(S, scale)
+        self._whitened = np.einsum("ajl,al->aj", root, innovation)
         gain = np.matmul(cross, inverse)  # L = P S⁺, (M, D·K, d)
         weighted = np.einsum("ajl,al->aj", inverse, innovation)
         nis = np.einsum("aj,aj->a", innovation, weighted)
@@ -277,24 +287,41 @@ class OnlineAdapter:
         self._last_z = z
         self._bank_drift += self._rates * dz
 
-    def _detect(self, z: float, nis: float, dof: int) -> None:
-        """The χ² test of the innovations of the last 2 % of the movement, at level ``alpha Δz``."""
+    def _detect(self, z: float, nis: float, dof: int, whitened: np.ndarray, dims: np.ndarray | None) -> None:
+        """Two χ² tests of the whitened innovations of the last 2 % of the movement, each at ``alpha Δz / 2``."""
+        if dims is None:
+            shift, count = whitened, self._all_observed
+        else:
+            shift, count = np.zeros(self._D), np.zeros(self._D)
+            shift[dims], count[dims] = whitened, 1.0
         window = self._window
-        window.append((z, nis, dof))
-        self._statistic += nis
-        self._dofs += dof
+        window.append((z, nis, dof, shift, count))
+        self._energy += nis
+        self._energy_dof += dof
+        self._shift += shift
+        self._count += count
         while z - window[0][0] >= _WINDOW:
-            _, old_nis, old_dof = window.popleft()
-            self._statistic -= old_nis
-            self._dofs -= old_dof
-        level = self._alpha * max(abs(z - self._tested_z), 1e-6)  # the union bound over a movement is alpha
+            _, old_nis, old_dof, old_shift, old_count = window.popleft()
+            self._energy -= old_nis
+            self._energy_dof -= old_dof
+            self._shift -= old_shift
+            self._count -= old_count
+        seen = self._count > 0.5
+        # Σ νᵀS⁻¹ν: any departure; ‖Σ S^(-1/2) ν‖² / m: a persistent shift
+        tests = ((self._energy, self._energy_dof), (float(np.sum(self._shift[seen] ** 2 / self._count[seen])), int(seen.sum())))
+        level = round(math.log10(0.5 * self._alpha * max(z - self._tested_z, 1e-6)), 2)  # union bound: alpha
         self._tested_z = z
-        key = (self._dofs, round(float(np.log10(level)), 2))
-        if self._dofs > 0:
-            if key not in self._thresholds:
-                self._thresholds[key] = float(chi2.isf(10.0 ** key[1], self._dofs))
-            if self._statistic > self._thresholds[key]:
-                self.events_.append((z, self._statistic))
+        for statistic, dofs in tests:
+            if dofs > 0 and statistic > self._threshold(level, dofs):
+                self.events_.append((z, float(statistic)))
+                break
+
+    def _threshold(self, log_level: float, dofs: int) -> float:
+        """The ``χ²_dofs`` quantile at level ``10^log_level`` (cached)."""
+        key = (dofs, log_level)
+        if key not in self._thresholds:
+            self._thresholds[key] = float(chi2.isf(10.0**log_level, dofs))
+        return self._thresholds[key]
 
     def update(self, z: Any, y: Any, dims: Any = None) -> OnlineAdapter:
         """Fold one observed step into the weight distribution.
@@ -327,7 +354,7 @@ class OnlineAdapter:
             self._loglik += loglik  # the sequential predictive likelihoods multiply to p(y_1..k | α)
             best = int(np.argmax(self._loglik))
             self._select(best)
-            self._detect(float(phases[best]), float(nis[best]), int(rank[best]))
+            self._detect(float(phases[best]), float(nis[best]), int(rank[best]), self._whitened[best], sel)
             return self
         if not 0.0 <= z <= 1.0:
             raise ValidationError(f"z must be a phase in [0, 1], got {z!r}")
@@ -337,7 +364,7 @@ class OnlineAdapter:
         best = int(np.argmax(self._loglik))
         self.drift_ = float(self._rates[best])
         self._mean, self._best = self._bank_mean[best], best
-        self._detect(z, float(nis[0]), int(rank[0]))  # member 0: the lowest rate, exact conditioning for "auto"
+        self._detect(z, float(nis[0]), int(rank[0]), self._whitened[0], sel)  # member 0: no drift, the demonstrations
         return self
 
     def _select(self, best: int) -> None:
