@@ -26,7 +26,7 @@ def recording(tmp_path: Path) -> Path:
 def test_generate_writes_trajectory_and_truth(recording: Path) -> None:
     traj = io.read_trajectory(recording)
     assert traj.y.shape == (1000, 1) and traj.t is not None
-    truth = json.loads(recording.with_suffix(".truth.json").read_text())
+    truth = json.loads(recording.with_name(recording.name + ".truth.json").read_text())
     assert len(truth["windows"]) == 5 and len(truth["labels"]) == 1000
     assert all(0 < cp < 1000 for cp in truth["change_points"])
 

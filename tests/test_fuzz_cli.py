@@ -232,7 +232,7 @@ def _demo(folder: Path, draw: Any) -> tuple[list[str], list[Path]]:
 def _generate(folder: Path, draw: Any) -> tuple[list[str], list[Path]]:
     out = folder / "out" / "traj.csv"
     option = draw(st.sampled_from([["--num-points", "1"], ["--num-obstacles", "-1"], ["--noise", "nan"], ["--noise", "-1"]]))
-    return ["generate", "--out", str(out), *option], [out, out.with_suffix(".truth.json")]
+    return ["generate", "--out", str(out), *option], [out, out.with_name(out.name + ".truth.json")]
 
 
 COMMANDS: dict[str, Command] = {

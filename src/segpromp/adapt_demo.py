@@ -23,6 +23,7 @@ from ._validation import check_int, check_random_state, check_real
 from .adapt import OnlineAdapter
 from .datasets import paper_trajectory
 from .exceptions import ValidationError
+from .io import write_text
 from .promp import ProMP
 
 __all__ = ["amplitude_family", "disturbed_paper_trajectory", "disturbed_paper_family", "run_adapt_demo"]
@@ -273,7 +274,7 @@ def run_adapt_demo(
         summary["gif"] = str(
             animate_adaptation(z, executed[:, 0], frames, animate, prior, truth=clean[:, 0], events=alarms, replanned=drawn)
         )
-    (out_dir / "adapt_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_text(out_dir / "adapt_summary.json", json.dumps(summary, indent=2) + "\n")
     say(
         f"remainder after {observed_fraction:.0%}: RMSE {rmse_adapted:.3f} adapted vs {rmse_prior:.3f} "
         f"unadapted ({summary['improvement']:.1f}x) and {rmse_exact:.3f} by exact conditioning; detector fired at "

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -58,12 +60,13 @@ def _at_least(minimum: int) -> Any:
 
 
 def _write_json(data: dict[str, Any], out: Path | None) -> None:
+    from .io import write_text
+
     text = json.dumps(data, indent=2)
     if out is None:
         print(text)
     else:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text + "\n")
+        write_text(out, text + "\n")
         print(f"wrote {out}", file=sys.stderr)
 
 
@@ -79,23 +82,28 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_generate(args: argparse.Namespace) -> int:
     from .datasets import paper_trajectory
-    from .io import write_trajectory
+    from .io import atomic_path, write_text, write_trajectory
 
     t, y, truth = paper_trajectory(args.num_points, args.num_obstacles, args.noise, random_state=args.seed)
-    write_trajectory(args.out, y, t=t, columns=["y"])
-    truth_path = args.out.with_suffix(".truth.json")
-    truth_path.write_text(
-        json.dumps(
-            {
-                "change_points": truth.change_points.tolist(),
-                "windows": [list(w) for w in truth.windows],
-                "labels": truth.labels.tolist(),
-                "clean": truth.clean.tolist(),
-            }
-        )
-    )
+    truth_path = truth_file(args.out)
+    content = {
+        "change_points": truth.change_points.tolist(),
+        "windows": [list(w) for w in truth.windows],
+        "labels": truth.labels.tolist(),
+        "clean": truth.clean.tolist(),
+    }
+    # both files complete, or neither: the trajectory is renamed into place after the truth file
+    with atomic_path(args.out) as trajectory:
+        write_trajectory(trajectory, y, t=t, columns=["y"])
+        write_text(truth_path, json.dumps(content))
     print(f"wrote {args.out} and {truth_path}", file=sys.stderr)
     return 0
+
+
+def truth_file(path: Path) -> Path:
+    """The ground truth written next to a generated trajectory: its full name + ``.truth.json``,
+    so that ``g.csv`` and ``g.npz`` never share (and overwrite) one truth file."""
+    return path.with_name(path.name + ".truth.json")
 
 
 def _make_segmenter(method: str, n_states: int | None, seed: int | None) -> Any:
@@ -254,7 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(run=_cmd_demo)
 
     generate = commands.add_parser("generate", help="write a paper trajectory (Algorithm 2) and its ground truth")
-    generate.add_argument("--out", type=Path, required=True, help="trajectory file (.csv or .npz); truth goes to FILE.truth.json")
+    generate.add_argument("--out", type=Path, required=True, help="trajectory file (.csv or .npz); the truth goes to FILE.truth.json (e.g. rec.csv.truth.json)")
     generate.add_argument("--seed", type=int, default=None)
     generate.add_argument("--num-points", type=_at_least(2), default=1000)
     generate.add_argument("--num-obstacles", type=_at_least(0), default=5)
@@ -291,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("kind", choices=["recording", "model"])
     plot.add_argument("path", type=Path, help="trajectory file or model file")
     plot.add_argument("--segmentation", type=Path, default=None, help="JSON from `segpromp segment`")
-    plot.add_argument("--truth", type=Path, default=None, help="ground-truth JSON (FILE.truth.json)")
+    plot.add_argument("--truth", type=Path, default=None, help="ground-truth JSON (FILE.truth.json from generate)")
     plot.add_argument("--samples", type=_at_least(0), default=5, help="sample trajectories drawn for a model")
     plot.add_argument("--context", type=_floats, default=None, metavar="C[,C...]", help="context of a contextual model")
     plot.add_argument("--out", type=Path, required=True, help="figure file (.png, .pdf, .svg, ...; no suffix: .png)")
@@ -307,8 +315,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminated(signum: int, frame: Any) -> None:
+    raise SystemExit(128 + signum)  # unwinds, so half-written outputs are removed, never left behind
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminated) if in_main_thread else None
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -319,6 +333,9 @@ def main(argv: list[str] | None = None) -> int:
     except (SegprompError, OSError, ImportError) as exc:
         print(f"segpromp: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

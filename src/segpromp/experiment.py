@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from . import plotting
+from . import io, plotting
 from ._progress import Stages
 from .basis import paper_basis
 from .datasets.synthetic import paper_trajectory
@@ -166,7 +166,7 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
     if lasa_figure is not None:
         figures["lasa_conditioning.png"] = lasa_figure
     report["figures"] = [str(plotting.save_figure(fig, out / name)) for name, fig in figures.items()]
-    (out / "report.json").write_text(json.dumps(report, indent=2))
+    io.write_text(out / "report.json", json.dumps(report, indent=2))
     return report
 
 

@@ -13,7 +13,11 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import tempfile
 import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,6 +28,8 @@ from ._validation import check_times, check_trajectory
 from .exceptions import DataFileError, ModelFileError, ValidationError
 
 __all__ = [
+    "atomic_path",
+    "write_text",
     "Trajectory",
     "read_trajectory",
     "write_trajectory",
@@ -49,6 +55,46 @@ class Trajectory:
     columns: list[str]
 
 
+@contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A temporary file next to ``path`` to write to, which replaces ``path`` only once complete.
+
+    On leaving the block the temporary file is flushed to disk (fsync) and renamed over
+    ``path`` (an atomic replacement on POSIX and Windows), so a reader, a crash or a kill
+    never finds a truncated or half-replaced file; if the block raises, the temporary file
+    is removed and ``path`` is untouched. The temporary name keeps ``path``'s suffix, so
+    writers that infer a format from it still work. Every file segpromp writes goes
+    through here.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=f".part{path.suffix}")
+    os.close(handle)
+    temporary = Path(name)
+    try:
+        yield temporary
+        with open(temporary, "rb+") as written:
+            os.fsync(written.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+    if hasattr(os, "O_DIRECTORY"):  # make the rename itself durable
+        folder = os.open(path.parent, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            os.fsync(folder)
+        finally:
+            os.close(folder)
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_path`); returns the path."""
+    path = Path(path)
+    with atomic_path(path) as temporary:
+        temporary.write_text(text, encoding="utf-8")
+    return path
+
+
 def save_model(path: str | Path, model_class: str, params: dict[str, Any], arrays: dict[str, np.ndarray]) -> Path:
     """Write a model file: ``arrays`` (numeric) and a JSON header with ``model_class`` and ``params``."""
     path = Path(path)
@@ -61,8 +107,7 @@ def save_model(path: str | Path, model_class: str, params: dict[str, Any], array
         payload[_HEADER_KEY] = np.array(json.dumps(header, default=_json_scalar))
     except TypeError as exc:
         raise ValidationError(f"the hyperparameters of a {model_class} must be plain numbers, strings or None to be saved: {exc}") from None
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "wb") as handle:
+    with atomic_path(path) as temporary, open(temporary, "wb") as handle:
         np.savez(handle, **payload)
     return path
 
@@ -240,13 +285,13 @@ def write_trajectory(
     names = columns if columns is not None else [f"y{d}" for d in range(values.shape[1])]
     if len(names) != values.shape[1]:
         raise ValidationError(f"columns must name {values.shape[1]} dimension(s), got {len(names)}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if path.suffix.lower() == ".npz":
-        arrays = {"y": values} if times is None else {"y": values, "t": times}
-        with open(path, "wb") as handle:
-            np.savez(handle, **arrays)
-        return path
-    table = values if times is None else np.column_stack([times, values])
-    header = ",".join(names if times is None else ["t", *names])
-    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt=f"%.{precision}g")
+    with atomic_path(path) as temporary:
+        if path.suffix.lower() == ".npz":
+            arrays = {"y": values} if times is None else {"y": values, "t": times}
+            with open(temporary, "wb") as handle:
+                np.savez(handle, **arrays)
+        else:
+            table = values if times is None else np.column_stack([times, values])
+            header = ",".join(names if times is None else ["t", *names])
+            np.savetxt(temporary, table, delimiter=",", header=header, comments="", fmt=f"%.{precision}g")
     return path

@@ -71,10 +71,12 @@ def animation_path(path: str | Path) -> Path:
 
 def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
     """Write ``fig`` to ``path`` (see :func:`figure_path`; parent folders created) and close it; returns the path written."""
+    from .io import atomic_path
+
     plt = _pyplot()
     path = figure_path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=dpi, bbox_inches="tight", format=path.suffix.lstrip(".").lower())
     plt.close(fig)
     return path
 
@@ -324,9 +326,11 @@ def animate_adaptation(
         ax.set_ylim(low - 0.1 * (high - low), high + 0.1 * (high - low))
         return []
 
+    from .io import atomic_path
+
     path = animation_path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    FuncAnimation(fig, draw, frames=len(frames), blit=False).save(path, writer=PillowWriter(fps=fps))
+    with atomic_path(path) as temporary:
+        FuncAnimation(fig, draw, frames=len(frames), blit=False).save(temporary, writer=PillowWriter(fps=fps))
     plt.close(fig)
     return path
 
