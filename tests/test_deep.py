@@ -164,14 +164,16 @@ def test_given_number_of_states_is_used() -> None:
     assert seg.n_states_ <= 3  # short runs may be merged away, never more
 
 
-def test_progress_bar_only_when_verbose_and_on_a_terminal(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+def test_progress_is_a_live_bar_on_a_terminal_and_a_few_lines_in_a_log(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
     x = two_state()
-    DeepSegmenter(random_state=0, **{**FAST, "verbose": True}).fit(x)
-    assert capsys.readouterr().err == ""  # stderr is not a terminal: no \r frames in a log
+    epochs = 20
+    DeepSegmenter(random_state=0, **{**FAST, "epochs": epochs, "verbose": True}).fit(x)
+    log = capsys.readouterr().err  # stderr is not a terminal: plain lines, at most one per 10 %
+    assert "\r" not in log and "autoencoder" in log and "RNN" in log
+    assert len([line for line in log.splitlines() if "autoencoder" in line]) <= 12
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
     DeepSegmenter(random_state=0, **{**FAST, "verbose": True}).fit(x)
-    err = capsys.readouterr().err
-    assert "autoencoder" in err and "RNN" in err
+    assert "\r" in capsys.readouterr().err  # a live bar on a terminal
     DeepSegmenter(random_state=0, **FAST).fit(x)
     assert capsys.readouterr().err == ""
 

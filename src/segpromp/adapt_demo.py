@@ -23,6 +23,7 @@ from ._validation import check_int, check_random_state, check_real
 from .adapt import OnlineAdapter
 from .datasets import paper_trajectory
 from .exceptions import ValidationError
+from ._progress import progress
 from .io import write_text
 from .promp import ProMP
 
@@ -217,13 +218,14 @@ def run_adapt_demo(
     frames: list[tuple[int, np.ndarray, np.ndarray]] = []
     latencies = np.empty(n_steps)
     snapshot = None
-    say(f"adapting online to {n_steps} steps")
+    bar = progress(n_observed, "segpromp adapt: online updates", enabled=verbose, unit="step")
     for i in range(n_steps):
         start = time.perf_counter_ns()
         adapter.update(z[i], executed[i])
         latencies[i] = (time.perf_counter_ns() - start) / 1e3
         if i < n_observed:
             exact.update(z[i], executed[i])
+            bar.update()
         if i + 1 in frame_at or i + 1 == n_observed:
             state = (i + 1, adapter.mean(z)[:, 0], np.sqrt(adapter.var(z, noise=True)[:, 0]))
             if i + 1 in frame_at:
@@ -231,6 +233,7 @@ def run_adapt_demo(
             if i + 1 == n_observed:
                 snapshot = (state, adapter.mean(z[n_observed:]), adapter.drift_, list(adapter.events_))
                 break
+    bar.close()
     (_, post_mean, post_std), remainder, drift_rate, events = snapshot
     truth = clean[n_observed:]
     rmse_prior = float(np.sqrt(np.mean((promp.mean(z[n_observed:]) - truth) ** 2)))

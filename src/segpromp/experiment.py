@@ -85,7 +85,7 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
     """Run the experiment, write ``report.json`` and the figures to ``out_dir``; returns the report."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stages = Stages(5, enabled=verbose)
+    stages = Stages(5, "segpromp demo", enabled=verbose)
 
     stages.step(f"generating the paper trajectory (seed {seed})")
     t, y, truth = paper_trajectory(random_state=seed)
@@ -167,6 +167,7 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
         figures["lasa_conditioning.png"] = lasa_figure
     report["figures"] = [str(plotting.save_figure(fig, out / name)) for name, fig in figures.items()]
     io.write_text(out / "report.json", json.dumps(report, indent=2))
+    stages.close()
     return report
 
 

@@ -14,13 +14,13 @@
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..._optional import require
+from ..._progress import progress
 from ..features import Windows
 
 __all__ = ["Training", "manifold_penalty", "train_autoencoder", "embed", "train_rnn", "hidden_states"]
@@ -100,25 +100,6 @@ def _knn_graph(x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     return index, weights
 
 
-class _Progress:
-    """A one-line progress bar on stderr (silent when disabled or when stderr is not a terminal)."""
-
-    def __init__(self, enabled: bool, total: int, label: str) -> None:
-        # never `\r` frames into a log: only on a terminal
-        self.enabled = enabled and sys.stderr.isatty()
-        self.total, self.label, self.done = total, label, 0
-
-    def step(self, info: str = "") -> None:
-        self.done += 1
-        if self.enabled:
-            filled = int(20 * self.done / self.total)
-            bar = "#" * filled + "-" * (20 - filled)
-            sys.stderr.write(f"\rDeepSegmenter {self.label} [{bar}] {self.done}/{self.total} {info}   ")
-            if self.done == self.total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
 def train_autoencoder(
     windows: list[Windows], settings: Training, device: Any, rng: np.random.RandomState
 ) -> tuple[Any, dict[str, list[float]]]:
@@ -152,7 +133,7 @@ def train_autoencoder(
     wt = torch.as_tensor(weights, dtype=torch.float32, device=device) if weights is not None else None
     batch = min(BATCH_SIZE, n_train)
     history: dict[str, list[float]] = {"reconstruction": [], "manifold": []}
-    progress = _Progress(settings.verbose, settings.epochs, "autoencoder")
+    bar = progress(settings.epochs, "DeepSegmenter autoencoder", enabled=settings.verbose, unit="epoch")
     for _ in range(settings.epochs):
         order = torch.as_tensor(rng.permutation(n_train), device=device)
         recon_sum = manifold_sum = 0.0
@@ -178,7 +159,9 @@ def train_autoencoder(
             n_batches += 1
         history["reconstruction"].append(recon_sum / n_batches)
         history["manifold"].append(manifold_sum / n_batches)
-        progress.step(f"recon {history['reconstruction'][-1]:.3f} manifold {history['manifold'][-1]:.3f}")
+        bar.set_postfix_str(f"recon {history['reconstruction'][-1]:.3f} manifold {history['manifold'][-1]:.3f}", refresh=False)
+        bar.update()
+    bar.close()
     return (encoder.eval(), x_mu, x_sd), history
 
 def embed(model: tuple[Any, np.ndarray, np.ndarray], windows: Windows, device: Any, chunk: int = 8192) -> np.ndarray:
@@ -209,12 +192,9 @@ def train_rnn(
     total = int(counts.sum())
     n_seq = 32
     history: list[float] = []
-    progress = _Progress(settings.verbose, settings.epochs, "RNN        ")
-    if seq_len <= horizon:
-        for _ in range(settings.epochs):
-            history.append(0.0)
-            progress.step()
-        return model.eval(), history
+    if seq_len <= horizon:  # sequences too short to predict across: nothing to learn
+        return model.eval(), [0.0] * settings.epochs
+    bar = progress(settings.epochs, "DeepSegmenter RNN", enabled=settings.verbose, unit="epoch")
     per_epoch = max(1, min(8, total // (n_seq * seq_len) + 1))
     for _ in range(settings.epochs):
         loss_sum = 0.0
@@ -233,7 +213,9 @@ def train_rnn(
             optim.step()
             loss_sum += float(loss.detach())
         history.append(loss_sum / per_epoch)
-        progress.step(f"loss {history[-1]:.3f}")
+        bar.set_postfix_str(f"loss {history[-1]:.3f}", refresh=False)
+        bar.update()
+    bar.close()
     return model.eval(), history
 
 def hidden_states(model: Any, embedding: np.ndarray, horizon: int, device: Any, chunk: int = 512) -> np.ndarray:
