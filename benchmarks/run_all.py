@@ -20,6 +20,7 @@ BENCHMARKS = {
     "segmentation_paper": "segmentation_paper.py",
     "segmentation": "segmentation.py",
     "context_adapt": "context_adapt.py",
+    "bags": "bags.py",
 }
 
 

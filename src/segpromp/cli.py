@@ -100,6 +100,25 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _read_input(path: Path, args: argparse.Namespace) -> Any:
+    """A recording from a trajectory file, or from one topic of a ROS bag (``--topic``, ``--fields``)."""
+    from .io import is_bag, read_bag, read_trajectory
+
+    if is_bag(path):
+        if args.topic is None:
+            raise UsageError(f"segpromp: {path} is a ROS bag: give --topic TOPIC")
+        return read_bag(path, args.topic, args.fields)
+    if args.topic is not None or args.fields is not None:
+        raise UsageError(f"segpromp: --topic and --fields apply to ROS bags; {path} is not one")
+    return read_trajectory(path)
+
+
+def _add_bag_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--topic", default=None, help="topic to read when a file is a ROS bag (.bag, ROS 2 folder, .mcap)")
+    parser.add_argument("--fields", type=lambda text: text.split(","), default=None, metavar="F[,F...]",
+                        help="bag fields: position,velocity,effort for JointState; columns (e.g. x,y,z) for poses")
+
+
 def truth_file(path: Path) -> Path:
     """The ground truth written next to a generated trajectory: its full name + ``.truth.json``,
     so that ``g.csv`` and ``g.npz`` never share (and overwrite) one truth file."""
@@ -117,9 +136,7 @@ def _make_segmenter(method: str, n_states: int | None, seed: int | None) -> Any:
 
 
 def _cmd_segment(args: argparse.Namespace) -> int:
-    from .io import read_trajectory
-
-    recording = read_trajectory(args.file)
+    recording = _read_input(args.file, args)
     segmenter = _make_segmenter(args.method, args.n_states, args.seed).fit(recording.y)
     result = {
         "file": str(args.file),
@@ -140,10 +157,10 @@ def _cmd_segment(args: argparse.Namespace) -> int:
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
-    from .io import read_table, read_trajectory
+    from .io import read_table
     from .promp import ProMP
 
-    recordings = [read_trajectory(path) for path in args.files]
+    recordings = [_read_input(path, args) for path in args.files]
     timed = [r.t is not None for r in recordings]
     if any(timed) and not all(timed):
         with_times = [str(path) for path, has in zip(args.files, timed) if has]
@@ -207,14 +224,13 @@ def _cmd_condition(args: argparse.Namespace) -> int:
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from . import plotting
-    from .io import read_trajectory
 
     out = plotting.figure_path(args.out)
     if args.kind == "model":
         model = _load_promp(args.path, args.context)
         fig = plotting.plot_promp(model, n_samples=args.samples, random_state=0)
     else:
-        recording = read_trajectory(args.path)
+        recording = _read_input(args.path, args)
         change_points, labels, truth = [], None, None
         if args.segmentation is not None:
             segmentation = _read_json(args.segmentation)
@@ -270,19 +286,21 @@ def build_parser() -> argparse.ArgumentParser:
     generate.set_defaults(run=_cmd_generate)
 
     segment = commands.add_parser("segment", help="segment a recording into states")
-    segment.add_argument("file", type=Path, help="trajectory file (.csv or .npz)")
+    segment.add_argument("file", type=Path, help="trajectory file (.csv, .npz, .npy) or ROS bag (with --topic)")
     segment.add_argument("--method", choices=["peaks", "spectral", "deep"], default="spectral")
     segment.add_argument("--n-states", type=_at_least(1), default=None, help="number of states (default: chosen by the method)")
     segment.add_argument("--seed", type=int, default=0)
     segment.add_argument("--out", type=Path, default=None, help="JSON output (default: stdout)")
+    _add_bag_options(segment)
     segment.set_defaults(run=_cmd_segment)
 
     learn = commands.add_parser("learn", help="learn one ProMP from demonstration files")
-    learn.add_argument("files", type=Path, nargs="+", help="one trajectory file per demonstration")
+    learn.add_argument("files", type=Path, nargs="+", help="one trajectory file or ROS bag (with --topic) per demonstration")
     learn.add_argument("--n-basis", type=_at_least(1), default=20)
     learn.add_argument("--contexts", type=Path, default=None, help="CSV with a header and one row of context values per file: learn a contextual ProMP")
     learn.add_argument("--method", choices=["gp", "linear"], default="gp", help="contextual model: GP (eq. 3) or linear-Gaussian")
     learn.add_argument("--out", type=Path, required=True, help="model file (.npz)")
+    _add_bag_options(learn)
     learn.set_defaults(run=_cmd_learn)
 
     condition = commands.add_parser("condition", help="condition a ProMP on via-points; print mean and std")
@@ -303,6 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--samples", type=_at_least(0), default=5, help="sample trajectories drawn for a model")
     plot.add_argument("--context", type=_floats, default=None, metavar="C[,C...]", help="context of a contextual model")
     plot.add_argument("--out", type=Path, required=True, help="figure file (.png, .pdf, .svg, ...; no suffix: .png)")
+    _add_bag_options(plot)
     plot.set_defaults(run=_cmd_plot)
 
     adapt = commands.add_parser("adapt", help="online adaptation to a disturbed execution, step by step")

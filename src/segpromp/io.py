@@ -18,19 +18,23 @@ import tempfile
 import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._validation import check_times, check_trajectory
+from .bags import is_bag, read_bag
 from .exceptions import DataFileError, ModelFileError, ValidationError
 
 __all__ = [
     "atomic_path",
     "write_text",
+    "Recording",
     "Trajectory",
+    "read_bag",
+    "is_bag",
     "read_trajectory",
     "write_trajectory",
     "save_model",
@@ -47,12 +51,36 @@ _HEADER_KEY = "__segpromp_header__"
 
 
 @dataclass(frozen=True)
-class Trajectory:
-    """A recording read from a file: values ``y`` ``(T, D)``, times ``t`` ``(T,)`` or None, column names."""
+class Recording:
+    """A recording read from a file or a ROS bag.
+
+    Attributes
+    ----------
+    y : ndarray of shape (T, D)
+        The values.
+    t : ndarray of shape (T,) or None
+        Strictly increasing times (seconds for a bag), or None when the file has none.
+    columns : list of str
+        One name per column (joint names, ``x, y, z, qx, qy, qz, qw``, ...); also :attr:`names`.
+    gaps : list of (float, float)
+        Intervals between consecutive samples longer than five median steps (bags).
+    dropped : int
+        Messages dropped because they repeated a time stamp (bags).
+    """
 
     y: np.ndarray
     t: np.ndarray | None
     columns: list[str]
+    gaps: list[tuple[float, float]] = field(default_factory=list)
+    dropped: int = 0
+
+    @property
+    def names(self) -> list[str]:
+        return self.columns
+
+
+#: The name of :class:`Recording` before bags were read (kept for existing code).
+Trajectory = Recording
 
 
 @contextmanager
@@ -172,7 +200,7 @@ def load_model(path: str | Path, model_class: str) -> tuple[dict[str, Any], dict
     return dict(header.get("params", {})), arrays
 
 
-def read_trajectory(path: str | Path) -> Trajectory:
+def read_trajectory(path: str | Path) -> Recording:
     """Read a trajectory from a ``.csv``, ``.npz`` or ``.npy`` file.
 
     A CSV file needs a header row; a first column named ``t`` (or ``time``) is taken as the
@@ -180,13 +208,15 @@ def read_trajectory(path: str | Path) -> Trajectory:
     :class:`~segpromp.exceptions.DataFileError` naming the file and the line.
     """
     path = Path(path)
+    if is_bag(path):
+        raise DataFileError(f"{str(path)!r} is a ROS bag: read one topic of it with read_bag(path, topic) (--topic)")
     _check_file(path, "trajectory file", DataFileError)
     if path.suffix.lower() in (".npz", ".npy"):
         return _read_numpy(path)
     return _read_csv(path)
 
 
-def _read_numpy(path: Path) -> Trajectory:
+def _read_numpy(path: Path) -> Recording:
     """An ``.npy`` array ``y``, or an ``.npz`` archive with ``y`` and optionally ``t`` (never unpickled)."""
     kind = path.suffix.lower()
     try:
@@ -208,7 +238,7 @@ def _read_numpy(path: Path) -> Trajectory:
         times = None if t is None else check_times(t, values.shape[0], name=f"{path.name}: t")
     except ValidationError as exc:
         raise DataFileError(str(exc)) from exc
-    return Trajectory(values, times, [f"y{d}" for d in range(values.shape[1])])
+    return Recording(values, times, [f"y{d}" for d in range(values.shape[1])])
 
 
 def _is_number(text: str) -> bool:
@@ -264,7 +294,7 @@ def read_table(path: str | Path, min_rows: int = 1) -> tuple[list[str], np.ndarr
     return header, data
 
 
-def _read_csv(path: Path) -> Trajectory:
+def _read_csv(path: Path) -> Recording:
     header, data = read_table(path, min_rows=2)
     has_time = header[0].lower() in ("t", "time") and len(header) > 1
     try:
@@ -272,7 +302,7 @@ def _read_csv(path: Path) -> Trajectory:
     except ValidationError as exc:
         raise DataFileError(str(exc)) from exc
     values = data[:, 1:] if has_time else data
-    return Trajectory(values, times, header[1:] if has_time else header)
+    return Recording(values, times, header[1:] if has_time else header)
 
 
 def write_trajectory(
