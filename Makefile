@@ -16,7 +16,7 @@ $(VENV)/.base: pyproject.toml
 	touch $@
 
 $(VENV)/.test: $(VENV)/.base
-	$(PY) -m pip install -q -e ".[deep,plot,data,ros,test]"
+	$(PY) -m pip install -q -e ".[deep,plot,data,ros,batch,test]"
 	touch $@
 
 # The peers (claspy pulls numba, which caps numpy) get their own environment, so that the
@@ -26,7 +26,7 @@ BENCH_ARGS ?=
 $(BENCH_VENV)/.bench: pyproject.toml
 	$(PYTHON) -m venv $(BENCH_VENV)
 	$(BENCH_VENV)/bin/python -m pip install -q $(TORCH)
-	$(BENCH_VENV)/bin/python -m pip install -q -e ".[deep,plot,data,ros,bench]"
+	$(BENCH_VENV)/bin/python -m pip install -q -e ".[deep,plot,data,ros,batch,bench]"
 	touch $@
 
 demo: $(VENV)/.base

@@ -21,6 +21,7 @@ BENCHMARKS = {
     "segmentation": "segmentation.py",
     "context_adapt": "context_adapt.py",
     "bags": "bags.py",
+    "batch": "batch.py",
 }
 
 

@@ -250,6 +250,19 @@ def _cmd_adapt(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from .batch import run_batch
+
+    settings = {"method": args.method, "n_states": args.n_states, "seed": args.seed, "topic": args.topic, "fields": args.fields}
+    summary = run_batch(args.task, args.inputs, args.out, settings, workers=args.workers, scheduler=args.scheduler,
+                        verbose=not args.quiet)
+    _write_json(summary, None)
+    if summary["failed"]:
+        raise UsageError(f"segpromp batch: {summary['failed']} of {summary['inputs']} input(s) failed; "
+                         f"their reasons are in {summary['manifest']}")
+    return 0
+
+
 def _read_json(path: Path) -> dict[str, Any]:
     from .exceptions import DataFileError
 
@@ -323,6 +336,19 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--out", type=Path, required=True, help="figure file (.png, .pdf, .svg, ...; no suffix: .png)")
     _add_bag_options(plot)
     plot.set_defaults(run=_cmd_plot)
+
+    batch = commands.add_parser("batch", help="run a command on many recordings at once, on Dask")
+    batch.add_argument("task", choices=["segment"], help="what to do with each recording")
+    batch.add_argument("inputs", nargs="+", help="files, folders or glob patterns")
+    batch.add_argument("--out", type=Path, required=True, help="folder for one result per input and manifest.jsonl")
+    batch.add_argument("--method", choices=["peaks", "spectral", "deep"], default="spectral")
+    batch.add_argument("--n-states", type=_at_least(1), default=None)
+    batch.add_argument("--seed", type=int, default=0)
+    batch.add_argument("--workers", type=_at_least(1), default=2, help="worker processes of the embedded cluster (default 2)")
+    batch.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://host:8786")
+    batch.add_argument("--quiet", action="store_true", help="no progress display")
+    _add_bag_options(batch)
+    batch.set_defaults(run=_cmd_batch)
 
     adapt = commands.add_parser("adapt", help="online adaptation to a disturbed execution, step by step")
     adapt.add_argument("model", type=Path, nargs="?", default=None, help="ProMP model file (default: built-in disturbed paper trajectories)")

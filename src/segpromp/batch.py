@@ -1,0 +1,242 @@
+"""Many recordings at once on Dask: one result file per input, a manifest, resumable after any kill.
+
+:func:`run_batch` sends one task per input to a Dask cluster (an embedded ``LocalCluster``
+of single-threaded worker processes, or an existing scheduler), writes every result
+atomically into the output folder as it arrives, and appends one line per input to
+``manifest.jsonl``: the input's path, its content hash, the status (``done`` or
+``failed``), the error message, the seconds it took and the output file. An input that
+cannot be read or processed fails alone; every other one is processed.
+
+Re-running the same command skips the inputs whose latest manifest line is ``done`` with
+the same content hash and settings and whose output exists. Since an output is renamed
+into place before its manifest line is written, a kill at any moment leaves either a
+complete output (redone identically, or skipped) or none: a re-run completes the batch
+with no duplicate, truncated or lost result, and the manifest is rewritten (atomically)
+with exactly one line per input.
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from ._optional import require
+from ._progress import progress
+from .exceptions import SegprompError, ValidationError
+from .io import atomic_path, is_bag, write_text
+
+__all__ = ["expand_inputs", "segment_file", "run_batch", "TASKS"]
+
+MANIFEST = "manifest.jsonl"
+_SUFFIXES = (".csv", ".npz", ".npy", ".bag", ".mcap")
+
+
+def expand_inputs(inputs: Sequence[str | Path]) -> list[Path]:
+    """Files, folders (every trajectory file or bag in them, recursively) and glob patterns, sorted, once each."""
+    found: set[Path] = set()
+    for item in inputs:
+        text = str(item)
+        matches = [Path(m) for m in sorted(glob.glob(text, recursive=True))] if glob.has_magic(text) else [Path(text)]
+        if not matches:
+            raise ValidationError(f"the pattern {text!r} matches no file")
+        for path in matches:
+            if is_bag(path) or path.is_file():
+                found.add(path)
+            elif path.is_dir():
+                found.update(
+                    p for p in path.rglob("*")
+                    if not is_bag(p.parent) and ((p.is_file() and p.suffix.lower() in _SUFFIXES) or is_bag(p))
+                )
+            else:
+                found.add(path)  # missing: it fails alone, with its reason
+    return sorted(found)
+
+
+def _content_hash(path: Path) -> str:
+    digest = hashlib.sha256()
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    for file in files:
+        digest.update(file.name.encode())
+        with open(file, "rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+    return digest.hexdigest()
+
+
+def segment_file(path: str, settings: dict[str, Any]) -> dict[str, Any]:
+    """Segment one recording (the work of one task; the result is what ``segpromp segment`` prints)."""
+    import numpy as np
+
+    from . import segmentation
+    from .io import read_bag, read_trajectory
+
+    path_ = Path(path)
+    if settings.get("topic") and is_bag(path_):
+        recording = read_bag(path_, settings["topic"], settings.get("fields"))
+    else:
+        recording = read_trajectory(path_)
+    method, n_states, seed = settings["method"], settings.get("n_states"), settings.get("seed", 0)
+    if method == "peaks":
+        segmenter = segmentation.PeakKMeansSegmenter(n_clusters=n_states or 3, random_state=seed)
+    elif method == "spectral":
+        segmenter = segmentation.SpectralSegmenter(n_states=n_states, random_state=seed)
+    else:
+        segmenter = segmentation.DeepSegmenter(n_states=n_states, random_state=seed, verbose=False)
+    segmenter.fit(recording.y)
+    return {
+        "file": path,
+        "method": method,
+        "n_steps": int(recording.y.shape[0]),
+        "change_points": np.asarray(segmenter.change_points_).tolist(),
+        "labels": np.asarray(segmenter.labels_).tolist(),
+        "segments": [list(map(int, s)) for s in segmenter.segments_],
+    }
+
+
+TASKS = {"segment": segment_file}
+
+
+def _run_task(task: str, path: str, settings: dict[str, Any]) -> tuple[str, Any, float]:
+    """On a worker: ``("done", result, seconds)`` or ``("failed", message, seconds)``; never raises."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    start = time.perf_counter()
+    try:
+        try:
+            import torch
+
+            torch.set_num_threads(1)  # one thread per worker process
+        except ImportError:
+            pass
+        return "done", TASKS[task](path, settings), time.perf_counter() - start
+    except (SegprompError, OSError) as exc:
+        return "failed", f"{type(exc).__name__}: {exc}", time.perf_counter() - start
+    except Exception as exc:  # a task that fails for any reason fails alone
+        return "failed", f"{type(exc).__name__}: {exc}", time.perf_counter() - start
+
+
+def _read_manifest(path: Path) -> dict[str, dict[str, Any]]:
+    """The latest complete line per input (a line cut by a kill is ignored)."""
+    latest: dict[str, dict[str, Any]] = {}
+    if path.is_file():
+        for line in path.read_text(encoding="utf-8").splitlines():
+            try:
+                entry = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(entry, dict) and "input" in entry:
+                latest[entry["input"]] = entry
+    return latest
+
+
+def _append(manifest: Path, entry: dict[str, Any]) -> None:
+    with open(manifest, "a", encoding="utf-8") as handle:
+        handle.write(json.dumps(entry) + "\n")
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def _output_name(path: Path, content: str) -> str:
+    return f"{path.stem}-{content[:12]}.json"
+
+
+def run_batch(
+    task: str,
+    inputs: Sequence[str | Path],
+    out_dir: str | Path,
+    settings: dict[str, Any],
+    workers: int = 2,
+    scheduler: str | None = None,
+    verbose: bool = True,
+) -> dict[str, Any]:
+    """Run ``task`` on every input on a Dask cluster; returns counts (``done``, ``skipped``, ``failed``).
+
+    Parameters
+    ----------
+    task : {"segment"}
+        What to do with each recording.
+    inputs : sequence of str or Path
+        Files, folders or glob patterns (see :func:`expand_inputs`).
+    out_dir : str or Path
+        Folder for one JSON result per input and ``manifest.jsonl``.
+    settings : dict
+        The task's settings (for ``segment``: ``method``, ``n_states``, ``seed``, ``topic``, ``fields``).
+    workers : int
+        Worker processes of the embedded ``LocalCluster`` (one thread each); ignored with ``scheduler``.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``) to use instead.
+    verbose : bool
+        Show progress.
+    """
+    if task not in TASKS:
+        raise ValidationError(f"task must be one of {sorted(TASKS)}, got {task!r}")
+    require("distributed", "batch", "Batch runs")
+    from distributed import Client, LocalCluster, as_completed
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for debris in out.glob(".*.part.*"):  # what a killed run was writing: never a result
+        debris.unlink(missing_ok=True)
+    manifest = out / MANIFEST
+    key = json.dumps({"task": task, **settings}, sort_keys=True)
+    previous = _read_manifest(manifest)
+    paths = expand_inputs(inputs)
+    if not paths:
+        raise ValidationError("the inputs name no recording")
+    todo, entries, skipped = [], {}, 0
+    for path in paths:
+        try:
+            content = _content_hash(path)
+        except OSError as exc:
+            content = ""
+            entries[str(path)] = {"input": str(path), "hash": "", "settings": key, "status": "failed",
+                                  "error": f"{type(exc).__name__}: {exc}", "seconds": 0.0, "output": None}
+            continue
+        before = previous.get(str(path))
+        if (before and before.get("status") == "done" and before.get("hash") == content and before.get("settings") == key
+                and before.get("output") and (out / before["output"]).is_file()):
+            entries[str(path)] = before
+            skipped += 1
+        else:
+            todo.append((path, content))
+    for entry in entries.values():
+        if entry["status"] == "failed":
+            _append(manifest, entry)
+
+    if todo:
+        cluster = None if scheduler else LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                      dashboard_address=None, env={"OMP_NUM_THREADS": "1"})
+        client = Client(scheduler if scheduler else cluster)
+        bar = progress(len(todo), f"segpromp batch {task}", enabled=verbose, unit="recording")
+        try:
+            futures = {client.submit(_run_task, task, str(path), settings, pure=False): (path, content) for path, content in todo}
+            for future in as_completed(futures):
+                path, content = futures[future]
+                status, result, seconds = future.result()
+                entry = {"input": str(path), "hash": content, "settings": key, "status": status,
+                         "error": None, "seconds": seconds, "output": None}
+                if status == "done":
+                    name = _output_name(path, content)
+                    write_text(out / name, json.dumps(result) + "\n")  # in place before the manifest says so
+                    entry["output"] = name
+                else:
+                    entry["error"] = result
+                _append(manifest, entry)
+                entries[str(path)] = entry
+                bar.update()
+        finally:
+            bar.close()
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    # one line per input, the latest, replacing the log of every attempt
+    with atomic_path(manifest) as temporary:
+        temporary.write_text("".join(json.dumps(entries[str(p)]) + "\n" for p in paths), encoding="utf-8")
+    statuses = [entries[str(p)]["status"] for p in paths]
+    return {"inputs": len(paths), "done": statuses.count("done") - skipped, "skipped": skipped,
+            "failed": statuses.count("failed"), "manifest": str(manifest)}
