@@ -235,7 +235,15 @@ def _generate(folder: Path, draw: Any) -> tuple[list[str], list[Path]]:
     return ["generate", "--out", str(out), *option], [out, out.with_name(out.name + ".truth.json")]
 
 
+def _batch(folder: Path, draw: Any) -> tuple[list[str], list[Path]]:
+    out = folder / "out"
+    inputs = draw(st.sampled_from([[str(folder / "none*.csv")], [str(folder / "empty_folder")]]))
+    (folder / "empty_folder").mkdir()
+    return ["batch", "segment", *inputs, "--out", str(out), "--quiet"], [out]
+
+
 COMMANDS: dict[str, Command] = {
+    "batch": _batch,
     "segment": _segment,
     "learn": _learn,
     "condition": _condition,

@@ -178,6 +178,9 @@ def run_batch(
     require("distributed", "batch", "Batch runs")
     from distributed import Client, LocalCluster, as_completed
 
+    paths = expand_inputs(inputs)
+    if not paths:
+        raise ValidationError("the inputs name no recording")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for debris in out.glob(".*.part.*"):  # what a killed run was writing: never a result
@@ -185,9 +188,6 @@ def run_batch(
     manifest = out / MANIFEST
     key = json.dumps({"task": task, **settings}, sort_keys=True)
     previous = _read_manifest(manifest)
-    paths = expand_inputs(inputs)
-    if not paths:
-        raise ValidationError("the inputs name no recording")
     todo, entries, skipped = [], {}, 0
     for path in paths:
         try:
