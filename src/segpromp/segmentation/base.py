@@ -21,7 +21,6 @@ import numpy as np
 from sklearn.base import BaseEstimator
 
 from .._validation import check_change_points, check_int, check_labels, check_recordings
-from ..exceptions import ValidationError
 
 __all__ = [
     "BaseSegmenter",
