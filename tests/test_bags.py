@@ -79,6 +79,10 @@ def test_joint_states_are_read_by_name_sorted_and_deduplicated_with_gaps_reporte
     np.testing.assert_allclose(recording.y, expected_t[:, None] + np.array([0.0, 10.0, 20.0]), atol=1e-9)
     assert recording.dropped == 1
     assert len(recording.gaps) == 1 and recording.gaps[0][0] == pytest.approx(1.4) and recording.gaps[0][1] == pytest.approx(3.0)
+    from segpromp.batch import segment_file
+
+    report = segment_file(str(bag), {"method": "peaks", "topic": "/joint_states"})["recording"]  # what segment prints
+    assert report["dropped_repeated_stamps"] == 1 and len(report["gaps_seconds"]) == 1
     both = io.read_bag(bag, "/joint_states", fields=["position", "velocity"])
     assert both.names[3:] == ["shoulder.velocity", "elbow.velocity", "wrist.velocity"]
     np.testing.assert_allclose(both.y[:, 3:], -both.y[:, :3])

@@ -70,33 +70,42 @@ def _content_hash(path: Path) -> str:
 
 
 def segment_file(path: str, settings: dict[str, Any]) -> dict[str, Any]:
-    """Segment one recording (the work of one task; the result is what ``segpromp segment`` prints)."""
+    """Segment one recording: what ``segpromp segment`` prints, and the work of one batch task.
+
+    ``settings``: ``method`` (``peaks``, ``spectral`` or ``deep``), ``n_states``, ``seed``,
+    ``topic`` and ``fields`` (for bags), ``verbose`` (training progress; default False).
+    """
     import numpy as np
 
     from . import segmentation
-    from .io import read_bag, read_trajectory
+    from .io import read_recording
 
-    path_ = Path(path)
-    if settings.get("topic") and is_bag(path_):
-        recording = read_bag(path_, settings["topic"], settings.get("fields"))
-    else:
-        recording = read_trajectory(path_)
+    recording = read_recording(path, settings.get("topic"), settings.get("fields"))
     method, n_states, seed = settings["method"], settings.get("n_states"), settings.get("seed", 0)
     if method == "peaks":
         segmenter = segmentation.PeakKMeansSegmenter(n_clusters=n_states or 3, random_state=seed)
     elif method == "spectral":
         segmenter = segmentation.SpectralSegmenter(n_states=n_states, random_state=seed)
     else:
-        segmenter = segmentation.DeepSegmenter(n_states=n_states, random_state=seed, verbose=False)
+        segmenter = segmentation.DeepSegmenter(n_states=n_states, random_state=seed, verbose=bool(settings.get("verbose")))
     segmenter.fit(recording.y)
-    return {
-        "file": path,
+    result: dict[str, Any] = {
+        "file": str(path),
         "method": method,
         "n_steps": int(recording.y.shape[0]),
         "change_points": np.asarray(segmenter.change_points_).tolist(),
         "labels": np.asarray(segmenter.labels_).tolist(),
         "segments": [list(map(int, s)) for s in segmenter.segments_],
     }
+    if method == "deep":  # the lengths and the criterion it used
+        result["criterion"] = {
+            "window": int(segmenter.window_),
+            "min_duration": int(segmenter.min_duration_),
+            "change_point_cost_nats": float(segmenter.penalty_),
+        }
+    if recording.gaps or recording.dropped:  # what reading a bag found
+        result["recording"] = {"gaps_seconds": recording.gaps, "dropped_repeated_stamps": recording.dropped}
+    return result
 
 
 TASKS = {"segment": segment_file}

@@ -102,15 +102,9 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
 def _read_input(path: Path, args: argparse.Namespace) -> Any:
     """A recording from a trajectory file, or from one topic of a ROS bag (``--topic``, ``--fields``)."""
-    from .io import is_bag, read_bag, read_trajectory
+    from .io import read_recording
 
-    if is_bag(path):
-        if args.topic is None:
-            raise UsageError(f"segpromp: {path} is a ROS bag: give --topic TOPIC")
-        return read_bag(path, args.topic, args.fields)
-    if args.topic is not None or args.fields is not None:
-        raise UsageError(f"segpromp: --topic and --fields apply to ROS bags; {path} is not one")
-    return read_trajectory(path)
+    return read_recording(path, args.topic, args.fields)
 
 
 def _add_bag_options(parser: argparse.ArgumentParser) -> None:
@@ -125,34 +119,12 @@ def truth_file(path: Path) -> Path:
     return path.with_name(path.name + ".truth.json")
 
 
-def _make_segmenter(method: str, n_states: int | None, seed: int | None) -> Any:
-    from . import segmentation
-
-    if method == "peaks":
-        return segmentation.PeakKMeansSegmenter(n_clusters=n_states or 3, random_state=seed)
-    if method == "spectral":
-        return segmentation.SpectralSegmenter(n_states=n_states, random_state=seed)
-    return segmentation.DeepSegmenter(n_states=n_states, random_state=seed)
-
-
 def _cmd_segment(args: argparse.Namespace) -> int:
-    recording = _read_input(args.file, args)
-    segmenter = _make_segmenter(args.method, args.n_states, args.seed).fit(recording.y)
-    result = {
-        "file": str(args.file),
-        "method": args.method,
-        "n_steps": int(recording.y.shape[0]),
-        "change_points": np.asarray(segmenter.change_points_).tolist(),
-        "labels": np.asarray(segmenter.labels_).tolist(),
-        "segments": [list(map(int, s)) for s in segmenter.segments_],
-    }
-    if hasattr(segmenter, "penalty_"):  # DeepSegmenter: the lengths and the criterion it used
-        result["criterion"] = {
-            "window": int(segmenter.window_),
-            "min_duration": int(segmenter.min_duration_),
-            "change_point_cost_nats": float(segmenter.penalty_),
-        }
-    _write_json(result, args.out)
+    from .batch import segment_file
+
+    settings = {"method": args.method, "n_states": args.n_states, "seed": args.seed, "topic": args.topic,
+                "fields": args.fields, "verbose": True}
+    _write_json(segment_file(str(args.file), settings), args.out)
     return 0
 
 

@@ -34,6 +34,7 @@ __all__ = [
     "Recording",
     "Trajectory",
     "read_bag",
+    "read_recording",
     "is_bag",
     "read_trajectory",
     "write_trajectory",
@@ -198,6 +199,17 @@ def load_model(path: str | Path, model_class: str) -> tuple[dict[str, Any], dict
     if header.get("class") != model_class:
         raise ModelFileError(f"{str(Path(path))!r} holds a {header.get('class')!r} model, expected {model_class!r}")
     return dict(header.get("params", {})), arrays
+
+
+def read_recording(path: str | Path, topic: str | None = None, fields: Any = None) -> Recording:
+    """A recording from a trajectory file (:func:`read_trajectory`) or from one ``topic`` of a ROS bag (:func:`read_bag`)."""
+    if is_bag(path):
+        if topic is None:
+            raise DataFileError(f"{str(path)!r} is a ROS bag: give the topic to read (--topic)")
+        return read_bag(path, topic, fields)
+    if topic is not None or fields is not None:
+        raise DataFileError(f"a topic and fields apply to ROS bags; {str(path)!r} is not one")
+    return read_trajectory(path)
 
 
 def read_trajectory(path: str | Path) -> Recording:
