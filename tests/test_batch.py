@@ -126,3 +126,20 @@ def test_inputs_are_files_folders_and_globs_once_each(tmp_path: Path) -> None:
     with pytest.raises(sp.ValidationError, match="matches no file"):
         expand_inputs([str(tmp_path / "nothing*.csv")])
     assert np.all([p.is_file() for p in found])
+
+
+def test_batch_learn_makes_one_model_per_folder_of_demonstrations(tmp_path: Path) -> None:
+    z = np.linspace(0.0, 1.0, 60)
+    for task, shift in (("reach", 0.0), ("wipe", 1.0)):
+        for i in range(3):
+            sp.io.write_trajectory(tmp_path / "tasks" / task / f"demo{i}.csv", np.sin(2 * np.pi * z + shift + 0.1 * i)[:, None])
+    mixed = tmp_path / "tasks" / "mixed"
+    sp.io.write_trajectory(mixed / "a.csv", np.ones((20, 1)), t=np.arange(20.0))
+    sp.io.write_trajectory(mixed / "b.csv", np.ones((20, 1)))
+    summary = run_batch("learn", [str(tmp_path / "tasks" / "*")], tmp_path / "out", {"n_basis": 8}, workers=1, verbose=False)
+    assert (summary["done"], summary["failed"]) == (2, 1)
+    lines = {Path(e["input"]).name: e for e in map(json.loads, (tmp_path / "out" / "manifest.jsonl").read_text().splitlines())}
+    assert "time column" in lines["mixed"]["error"]
+    reach = sp.ProMP.load(tmp_path / "out" / lines["reach"]["output"])
+    alone = sp.ProMP(n_basis=8).fit([sp.io.read_trajectory(p).y for p in sorted((tmp_path / "tasks" / "reach").iterdir())])
+    np.testing.assert_array_equal(reach.weight_mean_, alone.weight_mean_)

@@ -31,14 +31,18 @@ from ._progress import progress
 from .exceptions import SegprompError, ValidationError
 from .io import atomic_path, is_bag, write_text
 
-__all__ = ["expand_inputs", "segment_file", "run_batch", "TASKS"]
+__all__ = ["expand_inputs", "segment_file", "learn_folder", "run_batch", "TASKS"]
 
 MANIFEST = "manifest.jsonl"
 _SUFFIXES = (".csv", ".npz", ".npy", ".bag", ".mcap")
 
 
-def expand_inputs(inputs: Sequence[str | Path]) -> list[Path]:
-    """Files, folders (every trajectory file or bag in them, recursively) and glob patterns, sorted, once each."""
+def expand_inputs(inputs: Sequence[str | Path], folders: bool = False) -> list[Path]:
+    """Files, folders (every trajectory file or bag in them, recursively) and glob patterns, sorted, once each.
+
+    With ``folders`` every input names a folder that is one unit of work (``batch learn``):
+    folders and patterns are kept as they are, not opened.
+    """
     found: set[Path] = set()
     for item in inputs:
         text = str(item)
@@ -46,7 +50,7 @@ def expand_inputs(inputs: Sequence[str | Path]) -> list[Path]:
         if not matches:
             raise ValidationError(f"the pattern {text!r} matches no file")
         for path in matches:
-            if is_bag(path) or path.is_file():
+            if folders or is_bag(path) or path.is_file():
                 found.add(path)
             elif path.is_dir():
                 found.update(
@@ -108,7 +112,27 @@ def segment_file(path: str, settings: dict[str, Any]) -> dict[str, Any]:
     return result
 
 
-TASKS = {"segment": segment_file}
+def learn_folder(path: str, settings: dict[str, Any]) -> Any:
+    """Learn one ProMP from the demonstrations in a folder (every trajectory file, or bag with ``topic``, in it).
+
+    ``settings``: ``n_basis``, ``topic``, ``fields``. What ``segpromp learn FILES...`` does for
+    one task's demonstrations; returns the fitted ProMP.
+    """
+    from .exceptions import DataFileError
+    from .io import read_demonstrations
+    from .promp import ProMP
+
+    folder = Path(path)
+    if not folder.is_dir() or is_bag(folder):
+        raise DataFileError(f"batch learn takes one folder of demonstrations per model; {path!r} is not one")
+    files = sorted(p for p in folder.iterdir() if (p.is_file() and p.suffix.lower() in _SUFFIXES) or is_bag(p))
+    if not files:
+        raise DataFileError(f"{path!r} holds no demonstration file")
+    demos, times = read_demonstrations(files, settings.get("topic"), settings.get("fields"))
+    return ProMP(n_basis=settings.get("n_basis", 20)).fit(demos, t=times)
+
+
+TASKS = {"segment": segment_file, "learn": learn_folder}
 
 
 def _run_task(task: str, path: str, settings: dict[str, Any]) -> tuple[str, Any, float]:
@@ -150,8 +174,8 @@ def _append(manifest: Path, entry: dict[str, Any]) -> None:
         os.fsync(handle.fileno())
 
 
-def _output_name(path: Path, content: str) -> str:
-    return f"{path.stem}-{content[:12]}.json"
+def _output_name(path: Path, content: str, suffix: str) -> str:
+    return f"{path.stem if path.is_file() else path.name}-{content[:12]}{suffix}"
 
 
 def run_batch(
@@ -167,14 +191,16 @@ def run_batch(
 
     Parameters
     ----------
-    task : {"segment"}
-        What to do with each recording.
+    task : {"segment", "learn"}
+        ``segment``: each recording (:func:`segment_file`, a JSON result); ``learn``: each
+        folder of demonstrations (:func:`learn_folder`, a ProMP model file).
     inputs : sequence of str or Path
         Files, folders or glob patterns (see :func:`expand_inputs`).
     out_dir : str or Path
         Folder for one JSON result per input and ``manifest.jsonl``.
     settings : dict
-        The task's settings (for ``segment``: ``method``, ``n_states``, ``seed``, ``topic``, ``fields``).
+        The task's settings (``segment``: ``method``, ``n_states``, ``seed``, ``topic``, ``fields``;
+        ``learn``: ``n_basis``, ``topic``, ``fields``).
     workers : int
         Worker processes of the embedded ``LocalCluster`` (one thread each); ignored with ``scheduler``.
     scheduler : str, optional
@@ -187,7 +213,7 @@ def run_batch(
     require("distributed", "batch", "Batch runs")
     from distributed import Client, LocalCluster, as_completed
 
-    paths = expand_inputs(inputs)
+    paths = expand_inputs(inputs, folders=task == "learn")
     if not paths:
         raise ValidationError("the inputs name no recording")
     out = Path(out_dir)
@@ -229,9 +255,13 @@ def run_batch(
                 status, result, seconds = future.result()
                 entry = {"input": str(path), "hash": content, "settings": key, "status": status,
                          "error": None, "seconds": seconds, "output": None}
-                if status == "done":
-                    name = _output_name(path, content)
-                    write_text(out / name, json.dumps(result) + "\n")  # in place before the manifest says so
+                if status == "done":  # the result is in place before the manifest says so
+                    if task == "learn":
+                        name = _output_name(path, content, ".npz")
+                        result.save(out / name)
+                    else:
+                        name = _output_name(path, content, ".json")
+                        write_text(out / name, json.dumps(result) + "\n")
                     entry["output"] = name
                 else:
                     entry["error"] = result

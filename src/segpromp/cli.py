@@ -129,20 +129,10 @@ def _cmd_segment(args: argparse.Namespace) -> int:
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
-    from .io import read_table
+    from .io import read_demonstrations, read_table
     from .promp import ProMP
 
-    recordings = [_read_input(path, args) for path in args.files]
-    timed = [r.t is not None for r in recordings]
-    if any(timed) and not all(timed):
-        with_times = [str(path) for path, has in zip(args.files, timed) if has]
-        without = [str(path) for path, has in zip(args.files, timed) if not has]
-        raise UsageError(
-            f"segpromp learn: {len(with_times)} file(s) have a time column ({with_times[0]}, ...) and "
-            f"{len(without)} do not ({without[0]}, ...); give every demonstration a time column or none"
-        )
-    times = [r.t for r in recordings] if all(timed) else None
-    demos = [r.y for r in recordings]
+    demos, times = read_demonstrations(args.files, args.topic, args.fields)
     if args.contexts is None:
         model = ProMP(n_basis=args.n_basis).fit(demos, t=times)
         kind = "a ProMP"
@@ -225,7 +215,10 @@ def _cmd_adapt(args: argparse.Namespace) -> int:
 def _cmd_batch(args: argparse.Namespace) -> int:
     from .batch import run_batch
 
-    settings = {"method": args.method, "n_states": args.n_states, "seed": args.seed, "topic": args.topic, "fields": args.fields}
+    if args.task == "learn":
+        settings = {"n_basis": args.n_basis, "topic": args.topic, "fields": args.fields}
+    else:
+        settings = {"method": args.method, "n_states": args.n_states, "seed": args.seed, "topic": args.topic, "fields": args.fields}
     summary = run_batch(args.task, args.inputs, args.out, settings, workers=args.workers, scheduler=args.scheduler,
                         verbose=not args.quiet)
     _write_json(summary, None)
@@ -310,8 +303,9 @@ def build_parser() -> argparse.ArgumentParser:
     plot.set_defaults(run=_cmd_plot)
 
     batch = commands.add_parser("batch", help="run a command on many recordings at once, on Dask")
-    batch.add_argument("task", choices=["segment"], help="what to do with each recording")
-    batch.add_argument("inputs", nargs="+", help="files, folders or glob patterns")
+    batch.add_argument("task", choices=["segment", "learn"], help="segment each recording, or learn a ProMP from each folder of demonstrations")
+    batch.add_argument("inputs", nargs="+", help="files, folders or glob patterns (learn: one folder per model)")
+    batch.add_argument("--n-basis", type=_at_least(1), default=20, help="learn: bases per dimension (default 20)")
     batch.add_argument("--out", type=Path, required=True, help="folder for one result per input and manifest.jsonl")
     batch.add_argument("--method", choices=["peaks", "spectral", "deep"], default="spectral")
     batch.add_argument("--n-states", type=_at_least(1), default=None)

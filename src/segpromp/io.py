@@ -35,6 +35,7 @@ __all__ = [
     "Trajectory",
     "read_bag",
     "read_recording",
+    "read_demonstrations",
     "is_bag",
     "read_trajectory",
     "write_trajectory",
@@ -210,6 +211,25 @@ def read_recording(path: str | Path, topic: str | None = None, fields: Any = Non
     if topic is not None or fields is not None:
         raise DataFileError(f"a topic and fields apply to ROS bags; {str(path)!r} is not one")
     return read_trajectory(path)
+
+
+def read_demonstrations(paths: Any, topic: str | None = None, fields: Any = None) -> tuple[list[np.ndarray], list[np.ndarray] | None]:
+    """The demonstrations ``(T_i, D)`` in ``paths`` and their times: every file's own, or None when none has times.
+
+    Files with and without times cannot be mixed (which times would the others get?):
+    that raises :class:`~segpromp.exceptions.DataFileError` naming one of each.
+    """
+    paths = [Path(p) for p in paths]
+    recordings = [read_recording(path, topic, fields) for path in paths]
+    timed = [r.t is not None for r in recordings]
+    if any(timed) and not all(timed):
+        with_times = [str(p) for p, has in zip(paths, timed) if has]
+        without = [str(p) for p, has in zip(paths, timed) if not has]
+        raise DataFileError(
+            f"{len(with_times)} demonstration file(s) have a time column ({with_times[0]}, ...) and "
+            f"{len(without)} do not ({without[0]}, ...); give every demonstration a time column or none"
+        )
+    return [r.y for r in recordings], ([r.t for r in recordings] if all(timed) else None)
 
 
 def read_trajectory(path: str | Path) -> Recording:
