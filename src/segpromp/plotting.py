@@ -254,7 +254,7 @@ def _draw_adaptation(
     ax.set_xlabel("phase z")
     ax.set_ylabel("value")
     ax.set_title(f"online adaptation: {n_observed} of {len(z)} steps observed")
-    ax.legend(loc="upper right", fontsize="small")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")  # beside the plot: it covers no data
 
 
 def plot_adaptation(
@@ -315,7 +315,8 @@ def animate_adaptation(
     truth_array = None if truth is None else np.asarray(truth)
     low = min(executed.min(), (prior_arrays[0] - 2 * prior_arrays[1]).min())
     high = max(executed.max(), (prior_arrays[0] + 2 * prior_arrays[1]).max())
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = plt.subplots(figsize=(10, 4))
+    fig.subplots_adjust(right=0.76)  # room for the legend beside the plot
 
     event_array = None if events is None else np.asarray(events, dtype=float)
 
