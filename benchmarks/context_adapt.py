@@ -46,7 +46,7 @@ from threadpoolctl import threadpool_limits
 
 import segpromp as sp
 from _common import emit
-from segpromp.adapt_demo import disturbed_paper_family, disturbed_paper_trajectory
+from segpromp.adapt_demo import amplitude_family, disturbed_paper_family, disturbed_paper_trajectory
 
 
 def progress(message: str) -> None:
@@ -144,12 +144,6 @@ def disturbance(n_runs: int) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------ disturbances no demonstration showed
-def amplitude_family(n: int, rng: np.random.RandomState, n_steps: int = 1000) -> np.ndarray:
-    """The paper's base path ``sin(t)``, ``t ∈ [0, 4π]``, at amplitudes uniform in 0.7-1.3, noise 0.1."""
-    t = np.linspace(0.0, 4 * np.pi, n_steps)
-    return np.stack([rng.uniform(0.7, 1.3) * np.sin(t) + 0.1 * rng.normal(size=n_steps) for _ in range(n)])
-
-
 def disturbed_execution(kind: str, rng: np.random.RandomState, n_steps: int = 1000) -> tuple[np.ndarray, np.ndarray, float]:
     """One execution at an amplitude of the demonstrated range, disturbed from an onset uniform in 20-50 %.
 
@@ -172,7 +166,8 @@ def disturbed_execution(kind: str, rng: np.random.RandomState, n_steps: int = 10
 
 def drift(n_runs: int) -> dict[str, Any]:
     """Issue 17: a ProMP of 40 amplitude demonstrations, executions it never saw; observe 60 %."""
-    promp = sp.ProMP(n_basis=20).fit(amplitude_family(40, np.random.RandomState(0))[:, :, None])
+    _, demos, _ = amplitude_family(40, 1000, random_state=0)
+    promp = sp.ProMP(n_basis=20).fit(demos[:, :, None])
     z = sp.phase_grid(1000)
     observed = 600
     out: dict[str, Any] = {"n_runs": n_runs, "observed_fraction": 0.6, "n_demos": 40, "n_basis": 20}

@@ -28,7 +28,7 @@ from typing import Any
 
 from ._optional import require
 from ._progress import progress
-from .exceptions import SegprompError, ValidationError
+from .exceptions import ValidationError
 from .io import atomic_path, is_bag, write_text
 
 __all__ = ["expand_inputs", "segment_file", "learn_folder", "run_batch", "TASKS"]
@@ -136,20 +136,16 @@ TASKS = {"segment": segment_file, "learn": learn_folder}
 
 
 def _run_task(task: str, path: str, settings: dict[str, Any]) -> tuple[str, Any, float]:
-    """On a worker: ``("done", result, seconds)`` or ``("failed", message, seconds)``; never raises."""
+    """On a worker: ``("done", result, seconds)`` or ``("failed", message, seconds)``; never raises.
+
+    Torch, where a task uses it, trains on one thread (``DeepSegmenter`` sees to that), and
+    ``OMP_NUM_THREADS=1`` keeps the numerical libraries to one thread per worker process.
+    """
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     start = time.perf_counter()
     try:
-        try:
-            import torch
-
-            torch.set_num_threads(1)  # one thread per worker process
-        except ImportError:
-            pass
         return "done", TASKS[task](path, settings), time.perf_counter() - start
-    except (SegprompError, OSError) as exc:
-        return "failed", f"{type(exc).__name__}: {exc}", time.perf_counter() - start
-    except Exception as exc:  # a task that fails for any reason fails alone
+    except Exception as exc:  # a task that fails for any reason fails alone, with its reason
         return "failed", f"{type(exc).__name__}: {exc}", time.perf_counter() - start
 
 

@@ -100,13 +100,6 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_input(path: Path, args: argparse.Namespace) -> Any:
-    """A recording from a trajectory file, or from one topic of a ROS bag (``--topic``, ``--fields``)."""
-    from .io import read_recording
-
-    return read_recording(path, args.topic, args.fields)
-
-
 def _add_bag_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--topic", default=None, help="topic to read when a file is a ROS bag (.bag, ROS 2 folder, .mcap)")
     parser.add_argument("--fields", type=lambda text: text.split(","), default=None, metavar="F[,F...]",
@@ -192,7 +185,9 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         model = _load_promp(args.path, args.context)
         fig = plotting.plot_promp(model, n_samples=args.samples, random_state=0)
     else:
-        recording = _read_input(args.path, args)
+        from .io import read_recording
+
+        recording = read_recording(args.path, args.topic, args.fields)
         change_points, labels, truth = [], None, None
         if args.segmentation is not None:
             segmentation = _read_json(args.segmentation)

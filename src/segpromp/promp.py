@@ -23,16 +23,17 @@ from sklearn.base import BaseEstimator, clone
 
 from . import io
 from ._validation import (
-    check_fitted,
     Demonstrations,
     check_demonstrations,
     check_dims,
     check_finite_array,
+    check_fitted,
     check_int,
     check_phase,
     check_random_state,
     check_real,
     check_variance,
+    phase_grid,
 )
 from .basis import GaussianBasis
 from .exceptions import ModelFileError, ValidationError
@@ -341,7 +342,7 @@ class ProMP(BaseEstimator):
     def mean(self, z: Any = None) -> np.ndarray:
         """Mean trajectory ``Φ μ_w`` at phases ``z`` (default ``phase_grid(100)``); returns ``(T, D)``."""
         check_fitted(self, "weight_mean_")
-        phi = self.basis_(check_phase(z, default_steps=100))
+        phi = self.basis_(phase_grid(100) if z is None else z)
         return phi @ self.weight_mean_.reshape(self.n_dims_, -1).T
 
     def var(self, z: Any = None, noise: bool = False) -> np.ndarray:
@@ -350,7 +351,7 @@ class ProMP(BaseEstimator):
         ``z`` as in :meth:`mean`.
         """
         check_fitted(self, "weight_mean_")
-        phi = self.basis_(check_phase(z, default_steps=100))
+        phi = self.basis_(phase_grid(100) if z is None else z)
         diag_blocks = np.einsum("dkdl->dkl", self._blocks())  # (D, K, K)
         variance = np.einsum("dtl,tl->td", phi @ diag_blocks, phi)
         if noise:
@@ -360,7 +361,7 @@ class ProMP(BaseEstimator):
     def cov(self, z: Any = None, noise: bool = False) -> np.ndarray:
         """Covariance between dimensions at each step, ``φ(z)ᵀ Σ_de φ(z)``; returns ``(T, D, D)``."""
         check_fitted(self, "weight_mean_")
-        phi = self.basis_(check_phase(z, default_steps=100))
+        phi = self.basis_(phase_grid(100) if z is None else z)
         blocks = self._blocks()
         out = np.empty((phi.shape[0], self.n_dims_, self.n_dims_))
         for d in range(self.n_dims_):
@@ -375,7 +376,7 @@ class ProMP(BaseEstimator):
         check_fitted(self, "weight_mean_")
         n = check_int(n, "n", minimum=1)
         rng = check_random_state(random_state)
-        phi = self.basis_(check_phase(z, default_steps=100))
+        phi = self.basis_(phase_grid(100) if z is None else z)
         draws = self.weight_mean_ + rng.standard_normal((n, self.weight_mean_.shape[0])) @ _psd_sqrt(self.weight_cov_).T
         samples = (draws.reshape(n, self.n_dims_, -1) @ phi.T).transpose(0, 2, 1)
         if noise:
@@ -478,7 +479,7 @@ class ProMP(BaseEstimator):
         size = self.weight_mean_.shape[0]
         if weights.shape[-1] != size:
             raise ValidationError(f"W must have {size} weights per row (D*K = {self.n_dims_}*{self.basis_.n_basis}), got {weights.shape[-1]}")
-        phi = self.basis_(check_phase(z, default_steps=100))
+        phi = self.basis_(phase_grid(100) if z is None else z)
         out = (np.atleast_2d(weights).reshape(-1, self.n_dims_, self.basis_.n_basis) @ phi.T).transpose(0, 2, 1)
         return out[0] if weights.ndim == 1 else out
 
