@@ -22,6 +22,7 @@ BENCHMARKS = {
     "context_adapt": "context_adapt.py",
     "bags": "bags.py",
     "batch": "batch.py",
+    "skill": "skill.py",
 }
 
 

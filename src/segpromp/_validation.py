@@ -218,7 +218,8 @@ def _as_list_of_items(X: Any, name: str, kind: str) -> tuple[list[Any], bool]:
     return [X], True
 
 
-def _split_times(t: Any, n_items: int) -> list[Any]:
+def split_times(t: Any, n_items: int) -> list[Any]:
+    """``t`` as one time vector per demonstration: a single vector is shared by all ``n_items``."""
     if isinstance(t, np.ndarray) and t.ndim == 1:
         return [t] * n_items
     if isinstance(t, Sequence) and len(t) > 0 and all(np.ndim(ti) == 0 for ti in t):
@@ -259,7 +260,7 @@ def check_demonstrations(Y: Any, t: Any = None, name: str = "Y", n_dims: int | N
     else:
         phases = [
             times_to_phase(check_times(ti, traj.shape[0], name="t" if single else f"t[{i}]"))
-            for i, (ti, traj) in enumerate(zip(_split_times(t, len(trajectories)), trajectories))
+            for i, (ti, traj) in enumerate(zip(split_times(t, len(trajectories)), trajectories))
         ]
 
     stacked = None

@@ -1,4 +1,4 @@
-"""Gaussian basis functions on phase, and the paper's exact Algorithm 1 basis."""
+"""Gaussian basis functions on phase, the paper's exact Algorithm 1 basis, and the periodic von Mises basis."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 from ._validation import check_finite_array, check_int, check_phase, check_real, phase_grid
 from .exceptions import ValidationError
 
-__all__ = ["GaussianBasis", "paper_basis", "phase_grid"]
+__all__ = ["GaussianBasis", "VonMisesBasis", "paper_basis", "phase_grid"]
 
 
 def paper_basis(t: Any, n_basis: int = 10) -> np.ndarray:
@@ -104,3 +104,48 @@ class GaussianBasis:
         total = values.sum(axis=1, keepdims=True)
         d_total = d_values.sum(axis=1, keepdims=True)
         return d_values / total - values * d_total / total**2
+
+
+class VonMisesBasis:
+    """Periodic von Mises basis functions on an oscillation phase ``θ`` (radians), for rhythmic ProMPs.
+
+    ``b_k(θ) = exp((cos(θ - c_k) - 1) / h)`` with centres ``c_k = 2πk / K``, normalised so the
+    rows sum to one (Paraschos et al. 2013, rhythmic movements). The basis is periodic:
+    ``φ(θ + 2π) = φ(θ)``, and ``θ`` may be any real number (it is the unwrapped phase of the
+    oscillation).
+
+    Parameters
+    ----------
+    n_basis : int
+        Number of basis functions ``K`` over one cycle.
+    width : float, optional
+        ``h``, the inverse concentration. Default ``(2π / K)²``: a spread of one centre spacing,
+        as for :class:`GaussianBasis`.
+    """
+
+    def __init__(self, n_basis: int = 10, width: float | None = None) -> None:
+        self.n_basis = check_int(n_basis, "n_basis", minimum=1)
+        spacing = 2.0 * np.pi / self.n_basis
+        self.width = spacing**2 if width is None else check_real(width, "width", minimum=_NARROWEST)
+        self.centers = spacing * np.arange(self.n_basis)
+
+    def __repr__(self) -> str:
+        return f"VonMisesBasis(n_basis={self.n_basis}, width={self.width!r})"
+
+    def _values(self, theta: Any) -> tuple[np.ndarray, np.ndarray]:
+        angles = check_finite_array(theta, "theta", ndim=(0, 1)).reshape(-1)
+        diff = angles[:, None] - self.centers[None, :]
+        exponent = (np.cos(diff) - 1.0) / self.width
+        return np.exp(exponent - exponent.max(axis=1, keepdims=True)), diff
+
+    def __call__(self, theta: Any) -> np.ndarray:
+        """Evaluate the basis at phases ``theta`` (radians); returns ``(T, K)``."""
+        values, _ = self._values(theta)
+        return values / values.sum(axis=1, keepdims=True)
+
+    def derivative(self, theta: Any) -> np.ndarray:
+        """Derivative of the normalised basis with respect to ``θ``; returns ``(T, K)``."""
+        values, diff = self._values(theta)
+        d_values = -np.sin(diff) / self.width * values
+        total = values.sum(axis=1, keepdims=True)
+        return d_values / total - values * d_values.sum(axis=1, keepdims=True) / total**2

@@ -18,7 +18,7 @@ from .exceptions import ValidationError
 from .promp import ProMP
 from .segmentation.base import BaseSegmenter, labels_to_change_points, labels_to_segments, merge_short_segments
 
-__all__ = ["PrimitiveLibrary", "SegmentInstance"]
+__all__ = ["PrimitiveLibrary", "SegmentInstance", "bic_n_basis"]
 
 
 @dataclass(frozen=True)
@@ -39,6 +39,24 @@ def _segment_rss(y: np.ndarray, n_basis: int, reg: float) -> float:
     gram[np.diag_indices_from(gram)] += reg * np.trace(gram) / n_basis
     weights = np.linalg.solve(gram, phi.T @ y)
     return float(np.sum((y - phi @ weights) ** 2))
+
+
+def bic_n_basis(segments: list[np.ndarray], max_basis: int, reg: float) -> int:
+    """Bases per dimension for instances ``(T_i, D)`` of one movement, by the Bayesian information criterion.
+
+    ``BIC(K) = n log(RSS_K / n) + N D K log n`` over ``K = 1 .. min(max_basis, median T_i / 2)``,
+    with ``n`` values and ``N`` instances: it stops adding bases once they only fit noise.
+    """
+    n_values = sum(seg.size for seg in segments)
+    n_dims = segments[0].shape[1]
+    limit = max(1, min(max_basis, int(np.median([len(s) for s in segments])) // 2))
+    best, best_bic = 1, np.inf
+    for k in range(1, limit + 1):
+        rss = sum(_segment_rss(seg, k, reg) for seg in segments)
+        bic = n_values * np.log(max(rss, 1e-300) / n_values) + len(segments) * n_dims * k * np.log(n_values)
+        if bic < best_bic:
+            best, best_bic = k, bic
+    return best
 
 
 class PrimitiveLibrary(BaseEstimator):
@@ -157,20 +175,10 @@ class PrimitiveLibrary(BaseEstimator):
         states = sorted({p[3] for p in pieces})
         if self.n_basis is not None:
             return {state: int(self.n_basis) for state in states}
-        chosen = {}
-        for state in states:
-            segments = [recordings[r][start:stop] for r, start, stop, s in pieces if s == state]
-            n_values = sum(seg.size for seg in segments)
-            n_dims = segments[0].shape[1]
-            limit = max(1, min(max_basis, int(np.median([len(s) for s in segments])) // 2))
-            best, best_bic = 1, np.inf
-            for k in range(1, limit + 1):
-                rss = sum(_segment_rss(seg, k, self.reg) for seg in segments)
-                bic = n_values * np.log(max(rss, 1e-300) / n_values) + len(segments) * n_dims * k * np.log(n_values)
-                if bic < best_bic:
-                    best, best_bic = k, bic
-            chosen[state] = best
-        return chosen
+        return {
+            state: bic_n_basis([recordings[r][start:stop] for r, start, stop, s in pieces if s == state], max_basis, self.reg)
+            for state in states
+        }
 
     def _refine(self, y: np.ndarray, labels: np.ndarray, n_basis: dict[int, int]) -> np.ndarray:
         """One sweep of boundary moves that lower the two neighbouring segments' fit residuals."""

@@ -84,6 +84,17 @@ def _solve_innovation(
 MAX_WEIGHTS = 10_000
 
 
+def shrinkage_distribution(weights: np.ndarray, prior_var: np.ndarray, prior_strength: float) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and conjugate shrinkage covariance of demonstration weights ``(N, M)``.
+
+    ``Σ_w = (Σ_i (w_i - μ_w)(w_i - μ_w)ᵀ + ν₀ diag(prior_var)) / (N + ν₀)`` (see :class:`ProMP`).
+    """
+    mean = weights.mean(axis=0)
+    centered = weights - mean
+    cov = (centered.T @ centered + prior_strength * np.diag(prior_var)) / (weights.shape[0] + prior_strength)
+    return mean, 0.5 * (cov + cov.T)
+
+
 def _check_size(n_basis: int, n_dims: int, n_steps: int) -> None:
     """Refuse more bases than the longest demonstration has steps, or a weight covariance too large to hold."""
     if n_basis > n_steps:
@@ -295,17 +306,15 @@ class ProMP(BaseEstimator):
         noise_var = np.maximum(rss / max(n_values - n_demos * n_basis, 1), floor)
 
         flat = weights.reshape(n_demos, n_dims * n_basis)
-        weight_mean = flat.mean(axis=0)
-        centered = flat - weight_mean
         prior = np.repeat(prior_scale * np.maximum(signal_var, floor), n_basis)
-        weight_cov = (centered.T @ centered + prior_strength * np.diag(prior)) / (n_demos + prior_strength)
+        weight_mean, weight_cov = shrinkage_distribution(flat, prior, prior_strength)
 
         self.basis_ = basis
         self.n_dims_ = n_dims
         self.n_demos_ = n_demos
         self.weights_ = flat
         self.weight_mean_ = weight_mean
-        self.weight_cov_ = 0.5 * (weight_cov + weight_cov.T)
+        self.weight_cov_ = weight_cov
         self.noise_var_ = noise_var
         return self
 
