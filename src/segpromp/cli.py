@@ -46,6 +46,13 @@ def _floats(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
 
 
+def _ints(text: str) -> list[int]:
+    try:
+        return [int(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+
+
 def _at_least(minimum: int) -> Any:
     def parse(text: str) -> int:
         try:
@@ -184,6 +191,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     if args.kind == "model":
         model = _load_promp(args.path, args.context)
         fig = plotting.plot_promp(model, n_samples=args.samples, random_state=0)
+    elif args.kind == "skill":
+        from .skill import Skill
+
+        fig = plotting.plot_skill(Skill.load(args.path))
     else:
         from .io import read_recording
 
@@ -220,6 +231,48 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     if summary["failed"]:
         raise UsageError(f"segpromp batch: {summary['failed']} of {summary['inputs']} input(s) failed; "
                          f"their reasons are in {summary['manifest']}")
+    return 0
+
+
+def _cmd_skill_learn(args: argparse.Namespace) -> int:
+    from .io import read_demonstrations, read_table
+    from .skill import Skill
+
+    demos, times = read_demonstrations(args.files, args.topic, args.fields)
+    contexts = None
+    if args.contexts is not None:
+        _, contexts = read_table(args.contexts)
+        if contexts.shape[0] != len(demos):
+            raise UsageError(f"segpromp skill learn: --contexts has {contexts.shape[0]} row(s) for {len(demos)} demonstration file(s)")
+    segmenter = None
+    if args.method == "spectral":
+        from .segmentation import SpectralSegmenter
+
+        segmenter = SpectralSegmenter(random_state=args.seed)
+    skill = Skill(segmenter=segmenter, quaternion_dims=args.quaternion_dims, quaternion_order=args.quaternion_order,
+                  random_state=args.seed).fit(demos, t=times, contexts=contexts)
+    skill.save(args.out)
+    print(skill.phase_order_)
+    for phase, (kind, share, duration) in enumerate(zip(skill.kinds_, skill.rhythmic_shares_, skill.durations_)):
+        print(f"phase {phase}: {kind} (oscillation share {share:.2f}), {len(duration.steps)} instance(s), "
+              f"typical duration {duration.typical:.4g}")
+    print(f"learned a skill of {skill.n_phases_} phase(s) from {len(demos)} demonstration(s); wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def _cmd_skill_generate(args: argparse.Namespace) -> int:
+    from .io import write_trajectory
+    from .skill import Skill
+
+    skill = Skill.load(args.model)
+    if args.seed is not None and not args.sample:
+        raise UsageError("segpromp skill generate: --seed applies to --sample only")
+    run = skill.generate(start=args.start, goal=args.goal, context=args.context, sample=args.sample, random_state=args.seed)
+    write_trajectory(args.out, run.trajectory, t=run.t, columns=[f"y{d}" for d in range(run.trajectory.shape[1])])
+    starts = [0, *(np.flatnonzero(np.diff(run.phases)) + 1).tolist()]
+    _write_json({"steps": int(run.trajectory.shape[0]), "phases": run.phases[starts].tolist(), "phase_starts": starts,
+                 "duration": float(run.t[-1] - run.t[0])}, None)
+    print(f"wrote {args.out}", file=sys.stderr)
     return 0
 
 
@@ -286,9 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
     condition.add_argument("--out", type=Path, default=None, help="CSV output (default: stdout)")
     condition.set_defaults(run=_cmd_condition)
 
-    plot = commands.add_parser("plot", help="plot a recording (optionally with a segmentation) or a model")
-    plot.add_argument("kind", choices=["recording", "model"])
-    plot.add_argument("path", type=Path, help="trajectory file or model file")
+    plot = commands.add_parser("plot", help="plot a recording (optionally with a segmentation), a model or a skill")
+    plot.add_argument("kind", choices=["recording", "model", "skill"])
+    plot.add_argument("path", type=Path, help="trajectory file, model file or skill file")
     plot.add_argument("--segmentation", type=Path, default=None, help="JSON from `segpromp segment`")
     plot.add_argument("--truth", type=Path, default=None, help="ground-truth JSON (FILE.truth.json from generate)")
     plot.add_argument("--samples", type=_at_least(0), default=5, help="sample trajectories drawn for a model")
@@ -310,6 +363,28 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--quiet", action="store_true", help="no progress display")
     _add_bag_options(batch)
     batch.set_defaults(run=_cmd_batch)
+
+    skill = commands.add_parser("skill", help="learn a skill (phases + primitives) from demonstrations, or generate an execution")
+    skill_commands = skill.add_subparsers(dest="skill_command", required=True, parser_class=_Parser, metavar="ACTION")
+    skill_learn = skill_commands.add_parser("learn", help="segment demonstrations jointly and learn the phase graph and primitives")
+    skill_learn.add_argument("files", type=Path, nargs="+", help="one trajectory file or ROS bag (with --topic) per demonstration")
+    skill_learn.add_argument("--quaternion-dims", type=_ints, default=None, metavar="I,J,K,L", help="columns holding a unit quaternion")
+    skill_learn.add_argument("--quaternion-order", choices=["xyzw", "wxyz"], default="xyzw")
+    skill_learn.add_argument("--contexts", type=Path, default=None, help="CSV with a header and one row of context values per file")
+    skill_learn.add_argument("--method", choices=["deep", "spectral"], default="deep", help="segmenter (default deep)")
+    skill_learn.add_argument("--seed", type=int, default=0)
+    skill_learn.add_argument("--out", type=Path, required=True, help="skill file (.npz)")
+    _add_bag_options(skill_learn)
+    skill_learn.set_defaults(run=_cmd_skill_learn)
+    skill_generate = skill_commands.add_parser("generate", help="generate an execution of a learned skill")
+    skill_generate.add_argument("model", type=Path, help="skill file written by `segpromp skill learn`")
+    skill_generate.add_argument("--start", type=_floats, default=None, metavar="X[,X...]", help="first pose, one value per column (--start=-0.3,... when the first is negative)")
+    skill_generate.add_argument("--goal", type=_floats, default=None, metavar="X[,X...]", help="last pose (one value per column)")
+    skill_generate.add_argument("--context", type=_floats, default=None, metavar="C[,C...]", help="context of a skill learned with --contexts")
+    skill_generate.add_argument("--sample", action="store_true", help="draw one execution instead of the mean")
+    skill_generate.add_argument("--seed", type=int, default=None, help="seed of --sample")
+    skill_generate.add_argument("--out", type=Path, required=True, help="trajectory file (.csv or .npz)")
+    skill_generate.set_defaults(run=_cmd_skill_generate)
 
     adapt = commands.add_parser("adapt", help="online adaptation to a disturbed execution, step by step")
     adapt.add_argument("model", type=Path, nargs="?", default=None, help="ProMP model file (default: built-in disturbed paper trajectories)")

@@ -23,6 +23,7 @@ from . import io, plotting
 from ._progress import Stages
 from .basis import paper_basis
 from .datasets.synthetic import paper_trajectory
+from .exceptions import DataFileError
 from .library import PrimitiveLibrary
 from .promp import ProMP
 from .segmentation import PeakKMeansSegmenter, SpectralSegmenter
@@ -77,6 +78,32 @@ def lasa_conditioning(shape: str = "GShape") -> tuple[dict[str, Any], Any]:
     return summary, figure
 
 
+def grating_skill(seed: int = 0) -> tuple[dict[str, Any], Any]:
+    """A skill learned from 11 KUKA grating demonstrations (labels unused), run from the 12th demo's start.
+
+    Raises :class:`~segpromp.exceptions.DataFileError` when the grating data are not installed.
+    """
+    from .datasets.real import load_grating
+    from .skill import Skill
+
+    data = load_grating()
+    train, held_out = data.demos[1:], data.demos[0]
+    start = time.perf_counter()
+    skill = Skill(quaternion_dims=(3, 4, 5, 6), random_state=seed).fit(train)
+    seconds = time.perf_counter() - start
+    run = skill.generate(start=held_out[0])
+    summary = {
+        "data": f"KUKA carrot grating: {len(train)} demonstrations (xyz + quaternion), the 12th held out",
+        "phases": [f"state {s} ({kind})" for s, kind in zip(skill.phase_order_.order, skill.kinds_)],
+        "start_error_m": float(np.linalg.norm(run.trajectory[0, :3] - held_out[0, :3])),
+        "fit_seconds": seconds,
+    }
+    figure = plotting.plot_skill_rollout(
+        [d[:, :3] for d in train], run, title="Beyond the paper: a grating skill from 11 unlabeled demos, generated from a new start"
+    )
+    return summary, figure
+
+
 def _scores(true_cps: np.ndarray, cps: np.ndarray, n: int) -> dict[str, float]:
     return {"covering": covering(true_cps, cps, n), "f1": f1_score(true_cps, cps, n)}
 
@@ -85,7 +112,7 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
     """Run the experiment, write ``report.json`` and the figures to ``out_dir``; returns the report."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stages = Stages(5, "segpromp demo", enabled=verbose)
+    stages = Stages(6, "segpromp demo", enabled=verbose)
 
     stages.step(f"generating the paper trajectory (seed {seed})")
     t, y, truth = paper_trajectory(random_state=seed)
@@ -114,6 +141,12 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
         lasa_summary, lasa_figure = lasa_conditioning()
     except ImportError as exc:
         lasa_summary, lasa_figure = {"skipped": str(exc)}, None
+
+    stages.step("beyond the paper: a skill of phase primitives learned from the unlabeled grating demonstrations")
+    try:
+        skill_summary, skill_figure = grating_skill(seed)
+    except (ImportError, DataFileError) as exc:
+        skill_summary, skill_figure = {"skipped": str(exc)}, None
 
     stages.step(f"writing the report and figures to {out}")
     mse = lambda a, b: float(np.mean((a - b) ** 2))  # noqa: E731
@@ -162,9 +195,11 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
             t, truth.clean, {"paper baseline (10 bases)": baseline_rec, "segpromp library": ours_rec}
         ),
     }
-    report["beyond_the_paper"] = {"lasa_conditioning": lasa_summary}
+    report["beyond_the_paper"] = {"lasa_conditioning": lasa_summary, "grating_skill": skill_summary}
     if lasa_figure is not None:
         figures["lasa_conditioning.png"] = lasa_figure
+    if skill_figure is not None:
+        figures["grating_skill.png"] = skill_figure
     report["figures"] = [str(plotting.save_figure(fig, out / name)) for name, fig in figures.items()]
     io.write_text(out / "report.json", json.dumps(report, indent=2))
     stages.close()

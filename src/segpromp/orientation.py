@@ -51,6 +51,7 @@ class QuaternionChart:
         self.dims = [int(d) for d in dims]
         self.order = order
         self.mean = Rotation.from_quat(mean)
+        self.mean_quat = np.asarray(mean, dtype=float) / np.linalg.norm(mean)
 
     @classmethod
     def fit(cls, trajectories: list[np.ndarray], dims: Any, order: str = "xyzw") -> "QuaternionChart":
@@ -61,7 +62,9 @@ class QuaternionChart:
         norms = np.linalg.norm(quats, axis=1)
         if np.any(norms < 1e-6):
             raise ValidationError(f"the quaternion columns {columns} must hold non-zero quaternions; a row has norm {norms.min():.3g}")
-        return cls(columns, order, Rotation.from_quat(quats).mean().as_quat())
+        mean = Rotation.from_quat(quats).mean().as_quat()
+        # the sign the demonstrations use most, so generated quaternions look like theirs
+        return cls(columns, order, mean if np.sum(np.sign(quats @ mean)) >= 0 else -mean)
 
     def others(self, n_dims: int) -> list[int]:
         """The columns that are not quaternion components."""
@@ -77,8 +80,7 @@ class QuaternionChart:
         """``(T, D - 1)`` → ``(T, D)`` with unit quaternions, sign-continuous and in the mean's hemisphere."""
         n_dims = v.shape[1] + 1
         quats = (self.mean * Rotation.from_rotvec(v[:, -3:])).as_quat()
-        reference = np.vstack([self.mean.as_quat(), quats[:-1]])
-        quats *= np.where(np.sum(quats * reference, axis=1) < 0.0, -1.0, 1.0)[:, None]
+        quats *= np.where(quats @ self.mean_quat < 0.0, -1.0, 1.0)[:, None]
         out = np.empty((v.shape[0], n_dims))
         out[:, self.others(n_dims)] = v[:, :-3]
         out[:, self.dims] = _from_xyzw(quats, self.order)

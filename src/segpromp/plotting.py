@@ -30,6 +30,8 @@ __all__ = [
     "plot_conditioning",
     "plot_segmentation",
     "plot_embedding",
+    "plot_skill",
+    "plot_skill_rollout",
 ]
 
 
@@ -492,4 +494,76 @@ def plot_embedding(hidden_states: Any, labels: Any, ax: Any = None) -> Any:
     ax.set_xlabel("principal component 1")
     ax.set_ylabel("principal component 2")
     ax.legend(loc="best", fontsize="small")
+    return fig
+
+
+def _phase_graph_axes(ax: Any, graph: Any, kinds: list[str]) -> None:
+    """The learned task as a row of phase boxes, with the state graph's transition counts as text."""
+    ax.set_axis_off()
+    n = len(graph.order)
+    for i, state in enumerate(graph.order):
+        ax.text(i, 0.6, f"phase {i}\nstate {state}\n{kinds[i]}", ha="center", va="center", fontsize=9,
+                bbox={"boxstyle": "round", "facecolor": f"C{i % 10}", "alpha": 0.3})
+        if i + 1 < n:
+            ax.annotate("", xy=(i + 0.62, 0.6), xytext=(i + 0.38, 0.6), arrowprops={"arrowstyle": "->"})
+    edges = [f"{a}→{graph.states[j]}: {int(c)}" for i, a in enumerate(graph.states) for j, c in enumerate(graph.transitions[i]) if c]
+    starts = ", ".join(f"{s}: {int(c)}" for s, c in zip(graph.states, graph.starts) if c)
+    ends = ", ".join(f"{s}: {int(c)}" for s, c in zip(graph.states, graph.ends) if c)
+    ax.text((n - 1) / 2, 0.05, f"transitions {'; '.join(edges) or 'none'}   |   starts {starts}   |   ends {ends}",
+            ha="center", va="center", fontsize=8)
+    ax.set_xlim(-0.6, n - 0.4)
+    ax.set_ylim(-0.1, 1.0)
+
+
+def plot_skill(skill: Any, dims: Any = None) -> Any:
+    """Each phase's primitive (mean ± 2σ of every dimension over the phase's typical duration) and the phase graph.
+
+    ``dims`` chooses the columns drawn (default: at most the first three). Quaternion columns
+    are drawn as the quaternion components.
+    """
+    plt = _pyplot()
+    from ._validation import check_fitted
+
+    check_fitted(skill, "primitives_")
+    columns = list(range(min(3, skill.n_dims_))) if dims is None else [int(d) for d in dims]
+    n = skill.n_phases_
+    fig = plt.figure(figsize=(max(8, 3.2 * n), 2.2 * len(columns) + 1.6))
+    grid = fig.add_gridspec(len(columns) + 1, n, height_ratios=[1.0] * len(columns) + [0.7])
+    for phase in range(n):
+        run = skill.generate(phases=[phase])
+        for row, d in enumerate(columns):
+            ax = fig.add_subplot(grid[row, phase])
+            _band(ax, run.t, run.trajectory[:, d], run.std[:, d], f"C{phase % 10}", f"dim {d}")
+            if row == 0:
+                ax.set_title(f"phase {phase} (state {skill.phase_order_.order[phase]}, {skill.kinds_[phase]})", fontsize=9)
+            if phase == 0:
+                ax.set_ylabel(f"dim {d}")
+            if row == len(columns) - 1:
+                ax.set_xlabel("time in phase")
+    _phase_graph_axes(fig.add_subplot(grid[-1, :]), skill.phase_order_, skill.kinds_)
+    fig.tight_layout()
+    return fig
+
+
+def plot_skill_rollout(demos: Any, rollout: Any, dims: Any = None, title: str | None = None) -> Any:
+    """Demonstrations (grey) and a generated rollout coloured by phase, per dimension over time, with its ±2σ band."""
+    plt = _pyplot()
+    columns = list(range(min(3, rollout.trajectory.shape[1]))) if dims is None else [int(d) for d in dims]
+    fig, axes = plt.subplots(len(columns), 1, figsize=(10, 2.2 * len(columns)), sharex=True, squeeze=False)
+    for ax, d in zip(axes[:, 0], columns):
+        for i, demo in enumerate(demos):
+            demo = np.asarray(demo)
+            ax.plot(np.arange(len(demo)) * (rollout.t[-1] / max(len(rollout.t) - 1, 1)), demo[:, d], color="0.7", lw=0.7,
+                    label="demonstrations" if i == 0 else None)
+        for phase in np.unique(rollout.phases):
+            mask = rollout.phases == phase
+            t, y, s = rollout.t[mask], rollout.trajectory[mask, d], rollout.std[mask, d]
+            ax.fill_between(t, y - 2 * s, y + 2 * s, color=f"C{phase % 10}", alpha=0.2, lw=0)
+            ax.plot(t, y, color=f"C{phase % 10}", lw=1.5, label=f"rollout, phase {phase}")
+        ax.set_ylabel(f"dim {d}")
+    axes[0, 0].legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize="small")
+    axes[-1, 0].set_xlabel("time")
+    if title:
+        axes[0, 0].set_title(title)
+    fig.tight_layout()
     return fig

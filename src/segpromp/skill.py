@@ -620,7 +620,7 @@ class Skill(BaseEstimator):
         segment again), so the loaded skill's ``segmenter_`` and ``labels_`` are absent.
         """
         check_fitted(self, "primitives_")
-        params = {name: value for name, value in self.get_params().items() if name != "segmenter"}
+        params = {name: value for name, value in self.get_params(deep=False).items() if name != "segmenter"}
         seed = params["random_state"]
         params["random_state"] = int(seed) if isinstance(seed, Integral) and not isinstance(seed, bool) else None
         if params["quaternion_dims"] is not None:
@@ -638,7 +638,7 @@ class Skill(BaseEstimator):
             "rhythmic_shares": np.array(self.rhythmic_shares_),
         }
         if self.chart_:
-            arrays["quaternion_mean"] = self.chart_.mean.as_quat()
+            arrays["quaternion_mean"] = self.chart_.mean_quat
         for i, (model, duration, members) in enumerate(zip(self.primitives_, self.durations_, self.instances_)):
             prefix = f"phase{i}_"
             arrays[prefix + "steps"] = duration.steps

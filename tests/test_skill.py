@@ -1,0 +1,314 @@
+"""Skill: phase graph, stroke and rhythmic primitives, quaternions, generation, files, CLI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.ndimage import uniform_filter1d
+from scipy.spatial.transform import Rotation
+
+import segpromp as sp
+from segpromp.basis import VonMisesBasis
+from segpromp.cli import main
+from segpromp.exceptions import ModelFileError, ValidationError
+from segpromp.orientation import QuaternionChart
+from segpromp.rhythmic import RhythmicProMP, oscillation_share
+from segpromp.segmentation.base import BaseSegmenter
+from segpromp.skill import _align, _reference_order
+
+
+class GivenLabels(BaseSegmenter):
+    """A segmenter that returns the labels it was given (the oracle)."""
+
+    def __init__(self, labels=None):
+        self.labels = labels
+
+    def _fit_labels(self, recordings):
+        return [np.asarray(lab) for lab in self.labels]
+
+
+def _min_jerk(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    return a + (b - a) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+
+
+def task_demos(n_demos: int = 6, seed: int = 0, quaternions: bool = False, contexts: bool = False):
+    """Reach → grate (an oscillation along x, in a random phase) → retreat, with labels 0, 1, 2."""
+    rng = np.random.RandomState(seed)
+    demos, labels, ctx = [], [], []
+    for _ in range(n_demos):
+        c = rng.uniform(-0.1, 0.1)
+        start = np.array([0.0, 0.0, 0.5]) + rng.normal(0, 0.01, 3)
+        work = np.array([0.4 + c, 0.1, 0.1]) + rng.normal(0, 0.005, 3)
+        reach = _min_jerk(start, work, 120 + rng.randint(-10, 10))
+        n_grate, period = 400 + rng.randint(-30, 30), 40.0 * rng.uniform(0.95, 1.05)
+        tau = np.arange(n_grate)
+        envelope = np.minimum(1.0, tau / 20.0) * np.minimum(1.0, (n_grate - 1 - tau) / 20.0)
+        grate = work + np.outer(0.03 * envelope * np.sin(2 * np.pi * tau / period + rng.uniform(0, 2 * np.pi)), [1.0, 0.3, 0.0])
+        grate[:, 2] -= np.linspace(0.0, 0.02, n_grate)
+        retreat = _min_jerk(grate[-1], np.array([0.0, 0.2, 0.4]), 90 + rng.randint(-10, 10))
+        y = np.vstack([reach, grate, retreat]) + rng.normal(0, 1e-4, (len(reach) + n_grate + len(retreat), 3))
+        lab = np.repeat([0, 1, 2], [len(reach), n_grate, len(retreat)])
+        if quaternions:
+            angles = np.linspace(0.0, 0.6, len(y)) + rng.normal(0, 0.01)
+            quat = Rotation.from_rotvec(np.outer(angles, [0.0, 0.0, 1.0])).as_quat()
+            y = np.hstack([y, quat])
+        demos.append(y)
+        labels.append(lab)
+        ctx.append([c])
+    return (demos, labels, np.array(ctx)) if contexts else (demos, labels)
+
+
+def amplitude(xyz: np.ndarray) -> float:
+    return float(np.linalg.norm((xyz - uniform_filter1d(xyz, 41, axis=0, mode="nearest")).std(axis=0)))
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    demos, labels = task_demos()
+    return demos, labels, sp.Skill(segmenter=GivenLabels(labels), random_state=0).fit(demos)
+
+
+# ----------------------------------------------------------------------------- bases
+@settings(max_examples=30, deadline=None)
+@given(st.integers(2, 20), st.floats(-20, 20))
+def test_von_mises_basis_is_periodic_partition_of_unity(n_basis, theta):
+    basis = VonMisesBasis(n_basis)
+    values = basis(np.array([theta, theta + 2 * np.pi]))
+    np.testing.assert_allclose(values[0], values[1], atol=1e-9)
+    np.testing.assert_allclose(values.sum(axis=1), 1.0)
+    step = 1e-6
+    numeric = (basis(np.array([theta + step])) - basis(np.array([theta - step]))) / (2 * step)
+    np.testing.assert_allclose(basis.derivative(np.array([theta])), numeric, atol=1e-5)
+
+
+def test_oscillation_share_separates_strokes_from_oscillations():
+    t = np.linspace(0, 1, 500)[:, None]
+    assert oscillation_share(np.sin(2 * np.pi * 10 * t) + t) > 0.8
+    assert oscillation_share(_min_jerk(np.zeros(2), np.ones(2), 500)) < 0.1
+
+
+def test_rhythmic_promp_recovers_frequency_and_amplitude_of_out_of_phase_demos():
+    rng = np.random.RandomState(1)
+    tau = np.arange(600)
+    demos = [np.column_stack([0.5 * np.sin(2 * np.pi * tau / 50 + rng.uniform(0, 6.3)), np.full(600, 1.0)]) for _ in range(8)]
+    model = RhythmicProMP().fit(demos)
+    np.testing.assert_allclose(model.frequencies_, 1 / 50, rtol=0.02)
+    features, velocity = model.design(np.linspace(0, 1, 600), 599.0, 1 / 50, 0.0)
+    mean = features @ model.weight_mean_.reshape(2, -1).T
+    assert mean[:, 0].std() == pytest.approx(0.5 / np.sqrt(2), rel=0.05)  # a time average of them would be ~0
+    assert np.abs(mean[:, 1] - 1.0).max() < 1e-3
+    numeric = np.gradient(mean[:, 0])
+    np.testing.assert_allclose((velocity @ model.weight_mean_.reshape(2, -1).T)[5:-5, 0], numeric[5:-5], atol=2e-3)
+
+
+# ------------------------------------------------------------------------- structure
+def test_reference_order_is_the_mode_then_the_medoid():
+    assert _reference_order([(0, 1, 0), (0, 1, 0), (0, 1, 2, 0)]) == (0, 1, 0)
+    assert _reference_order([(0, 1, 2), (0, 2), (0, 1)]) == (0, 1, 2)
+    assert _align((0, 1, 3, 0), (0, 1, 0)) == [0, 1, -1, 2]
+
+
+def test_fit_learns_phase_graph_kinds_and_durations(fitted):
+    demos, labels, skill = fitted
+    graph = skill.phase_order_
+    assert graph.order == (0, 1, 2)
+    np.testing.assert_array_equal(graph.transitions, [[0, 6, 0], [0, 0, 6], [0, 0, 0]])
+    np.testing.assert_array_equal(graph.starts, [6, 0, 0])
+    np.testing.assert_array_equal(graph.ends, [0, 0, 6])
+    assert skill.kinds_ == ["stroke", "rhythmic", "stroke"]
+    np.testing.assert_array_equal(skill.durations_[1].steps, [np.count_nonzero(lab == 1) for lab in labels])
+    assert isinstance(skill.primitives_[1], RhythmicProMP)
+    assert "state 0" in str(graph)
+
+
+def test_a_state_at_two_places_of_the_task_gets_two_primitives():
+    demos, labels = task_demos()
+    labels = [np.where(lab == 2, 0, lab) for lab in labels]  # approach and retreat share a state
+    skill = sp.Skill(segmenter=GivenLabels(labels)).fit(demos)
+    assert skill.phase_order_.order == (0, 1, 0)
+    assert skill.n_phases_ == 3
+
+
+# ------------------------------------------------------------------------ generation
+def test_generate_reaches_start_and_goal_and_is_continuous(fitted):
+    demos, _, skill = fitted
+    start, goal = demos[0][0] + [0.02, -0.01, 0.0], demos[0][-1] + [0.0, 0.03, 0.01]
+    run = skill.generate(start=start, goal=goal)
+    np.testing.assert_allclose(run.trajectory[0], start, atol=1e-6)
+    np.testing.assert_allclose(run.trajectory[-1], goal, atol=1e-6)
+    p99 = np.percentile(np.concatenate([np.linalg.norm(np.diff(d, axis=0), axis=1) for d in demos]), 99)
+    assert np.linalg.norm(np.diff(run.trajectory, axis=0), axis=1).max() <= 5 * p99
+    # velocity is continuous across the phase boundaries too
+    for boundary in np.flatnonzero(np.diff(run.phases)) + 1:
+        before, after = run.trajectory[boundary - 1] - run.trajectory[boundary - 2], run.trajectory[boundary + 1] - run.trajectory[boundary]
+        assert np.linalg.norm(after - before) < 0.5 * p99 + 1e-3
+    assert run.trajectory.shape == run.std.shape == (len(run.t), 3)
+    assert np.all(np.diff(run.t) > 0)
+    assert list(dict.fromkeys(run.phases)) == [0, 1, 2]
+
+
+def test_generated_oscillation_keeps_the_demonstrations_amplitude(fitted):
+    demos, labels, skill = fitted
+    run = skill.generate(start=demos[0][0])
+    demo_amp = np.median([amplitude(d[lab == 1]) for d, lab in zip(demos, labels)])
+    assert amplitude(run.trajectory[run.phases == 1]) == pytest.approx(demo_amp, rel=0.3)
+    stroke = sp.ProMP(n_basis=30).fit([d[lab == 1] for d, lab in zip(demos, labels)])
+    assert amplitude(stroke.mean(sp.phase_grid(400))) < 0.5 * demo_amp  # what the rhythmic primitive avoids
+
+
+def test_sampling_is_reproducible_and_varies_with_the_seed(fitted):
+    demos, _, skill = fitted
+    a, b = skill.generate(start=demos[0][0], sample=True, random_state=3), skill.generate(start=demos[0][0], sample=True, random_state=3)
+    np.testing.assert_array_equal(a.trajectory, b.trajectory)
+    c = skill.generate(start=demos[0][0], sample=True, random_state=4)
+    assert a.trajectory.shape != c.trajectory.shape or not np.allclose(a.trajectory, c.trajectory)
+    np.testing.assert_allclose(a.trajectory[0], demos[0][0], atol=1e-6)
+    np.testing.assert_array_equal(a.std, 0.0)
+
+
+def test_via_points_and_phase_subsets(fitted):
+    _, _, skill = fitted
+    target = np.array([0.3, 0.05, 0.2])
+    run = skill.generate(via=[(0, 0.5, target)])
+    first = run.trajectory[run.phases == 0]
+    # the via-point lies between two steps of the grid: within one step of the nearest
+    assert np.min(np.linalg.norm(first - target, axis=1)) < np.linalg.norm(np.diff(first, axis=0), axis=1).max()
+    free = skill.generate()
+    assert np.min(np.linalg.norm(free.trajectory[free.phases == 0] - target, axis=1)) > 0.02
+    only = skill.generate(phases=[1])
+    assert set(only.phases) == {1}
+
+
+def test_std_shrinks_at_a_pinned_start(fitted):
+    demos, _, skill = fitted
+    free, pinned = skill.generate(), skill.generate(start=demos[1][0])
+    assert free.std[0].max() > 1e-3
+    assert pinned.std[0].max() < 1e-6
+
+
+# ------------------------------------------------------------------------ quaternions
+def test_quaternions_are_unit_and_invariant_to_sign_flips():
+    demos, labels = task_demos(quaternions=True)
+    rng = np.random.RandomState(5)
+    flipped = []
+    for d in demos:
+        f = d.copy()
+        rows = rng.rand(len(f)) < 0.3
+        f[rows, 3:] *= -1
+        flipped.append(f)
+    a = sp.Skill(segmenter=GivenLabels(labels), quaternion_dims=(3, 4, 5, 6)).fit(demos).generate(start=demos[0][0])
+    b = sp.Skill(segmenter=GivenLabels(labels), quaternion_dims=(3, 4, 5, 6)).fit(flipped).generate(start=demos[0][0])
+    np.testing.assert_allclose(a.trajectory, b.trajectory, atol=1e-8)
+    np.testing.assert_allclose(np.linalg.norm(a.trajectory[:, 3:], axis=1), 1.0, atol=1e-12)
+    assert np.all(a.trajectory[:, 3:] @ demos[0][0, 3:] > 0)  # the demonstrations' sign convention
+
+
+def test_quaternion_chart_round_trip():
+    rng = np.random.RandomState(0)
+    q = Rotation.from_rotvec(rng.normal(0, 0.5, (50, 3))).as_quat()
+    y = np.hstack([rng.normal(size=(50, 2)), q[:, [3, 0, 1, 2]]])
+    chart = QuaternionChart.fit([y], (2, 3, 4, 5), "wxyz")
+    back = chart.from_tangent(chart.to_tangent(y))
+    np.testing.assert_allclose(np.abs(np.sum(back[:, 2:] * y[:, 2:], axis=1)), 1.0, atol=1e-10)
+    np.testing.assert_allclose(back[:, :2], y[:, :2])
+
+
+# --------------------------------------------------------------------------- contexts
+def test_contexts_make_contextual_primitives():
+    demos, labels, ctx = task_demos(n_demos=8, contexts=True)
+    skill = sp.Skill(segmenter=GivenLabels(labels), random_state=0).fit(demos, contexts=ctx)
+    assert all(isinstance(m, sp.ContextualProMP) for m in skill.context_models_)
+    low, high = skill.generate(context=[-0.08]), skill.generate(context=[0.08])
+    # the work position moves with the context (x = 0.4 + c)
+    shift = high.trajectory[high.phases == 1, 0].mean() - low.trajectory[low.phases == 1, 0].mean()
+    assert shift == pytest.approx(0.16, abs=0.04)
+    with pytest.raises(ValidationError, match="context"):
+        sp.Skill(segmenter=GivenLabels(labels)).fit(demos).generate(context=[0.0])
+
+
+# ------------------------------------------------------------------------------ files
+def test_save_load_round_trip_is_exact(tmp_path, fitted):
+    demos, _, skill = fitted
+    path = skill.save(tmp_path / "skill.npz")
+    loaded = sp.Skill.load(path)
+    for kwargs in ({"start": demos[0][0]}, {"sample": True, "random_state": 2}):
+        a, b = skill.generate(**kwargs), loaded.generate(**kwargs)
+        np.testing.assert_array_equal(a.trajectory, b.trajectory)
+        np.testing.assert_array_equal(a.std, b.std)
+    assert loaded.kinds_ == skill.kinds_ and loaded.phase_order_.order == skill.phase_order_.order
+
+
+def test_save_load_with_quaternions_and_contexts(tmp_path):
+    demos, labels, ctx = task_demos(n_demos=6, quaternions=True, contexts=True)
+    skill = sp.Skill(segmenter=GivenLabels(labels), quaternion_dims=[3, 4, 5, 6], random_state=0).fit(demos, contexts=ctx)
+    loaded = sp.Skill.load(skill.save(tmp_path / "s.npz"))
+    np.testing.assert_array_equal(skill.generate(context=[0.05]).trajectory, loaded.generate(context=[0.05]).trajectory)
+
+
+def test_corrupted_skill_file_is_refused(tmp_path, fitted):
+    path = fitted[2].save(tmp_path / "skill.npz")
+    with np.load(path) as archive:
+        arrays = dict(archive)
+    arrays["phase1_weight_cov"] = arrays["phase1_weight_cov"][:-1]
+    np.savez(tmp_path / "bad.npz", **arrays)
+    with pytest.raises(ModelFileError, match="corrupted Skill"):
+        sp.Skill.load(tmp_path / "bad.npz")
+
+
+# ---------------------------------------------------------------------------- errors
+@pytest.mark.parametrize(
+    "params, match",
+    [({"quaternion_dims": (0, 1, 2)}, "quaternion_dims"), ({"quaternion_dims": (0, 1, 2, 9)}, "quaternion_dims"),
+     ({"quaternion_order": "zyxw"}, "quaternion_order"), ({"rhythmic_share": 2.0}, "rhythmic_share"), ({"segmenter": "deep"}, "segmenter")],
+)
+def test_bad_parameters_are_refused(params, match):
+    demos, labels = task_demos(n_demos=2)
+    params.setdefault("segmenter", GivenLabels(labels))
+    with pytest.raises(ValidationError, match=match):
+        sp.Skill(**params).fit(demos)
+
+
+def test_bad_generate_arguments_are_refused(fitted):
+    _, _, skill = fitted
+    with pytest.raises(ValidationError, match="start must have 3"):
+        skill.generate(start=[0.0, 1.0])
+    with pytest.raises(ValidationError, match="phases"):
+        skill.generate(phases=[5])
+    with pytest.raises(ValidationError, match="via"):
+        skill.generate(via=[(0, 0.5)])
+    with pytest.raises(sp.NotFittedError):
+        sp.Skill().generate()
+
+
+def test_default_segmenter_finds_the_task(fitted):
+    pytest.importorskip("torch")
+    demos, labels = task_demos()
+    skill = sp.Skill(random_state=0).fit(demos)
+    assert "rhythmic" in skill.kinds_
+    run = skill.generate(start=demos[0][0])
+    np.testing.assert_allclose(run.trajectory[0], demos[0][0], atol=1e-6)
+
+
+# -------------------------------------------------------------------------------- CLI
+def test_cli_skill_learn_generate_plot(tmp_path, capsys):
+    from segpromp.io import read_trajectory, write_trajectory
+
+    demos, _ = task_demos(n_demos=4, quaternions=True)
+    files = []
+    for i, d in enumerate(demos):
+        files.append(str(write_trajectory(tmp_path / f"d{i}.csv", d)))
+    out = tmp_path / "skill.npz"
+    assert main(["skill", "learn", *files, "--method", "spectral", "--quaternion-dims", "3,4,5,6", "--out", str(out)]) == 0
+    assert "task:" in capsys.readouterr().out
+    start = ",".join(f"{v:.6f}" for v in demos[0][0])
+    assert main(["skill", "generate", str(out), f"--start={start}", "--out", str(tmp_path / "run.csv")]) == 0
+    run = read_trajectory(tmp_path / "run.csv")
+    np.testing.assert_allclose(run.y[0, :3], demos[0][0, :3], atol=1e-5)
+    assert main(["skill", "generate", str(out), "--sample", "--seed", "1", "--out", str(tmp_path / "run2.csv")]) == 0
+    pytest.importorskip("matplotlib")
+    assert main(["plot", "skill", str(out), "--out", str(tmp_path / "skill.png")]) == 0
+    assert (tmp_path / "skill.png").stat().st_size > 0
+    assert main(["skill", "generate", str(out), "--seed", "1", "--out", str(tmp_path / "x.csv")]) == 2
