@@ -143,3 +143,21 @@ def test_batch_learn_makes_one_model_per_folder_of_demonstrations(tmp_path: Path
     reach = sp.ProMP.load(tmp_path / "out" / lines["reach"]["output"])
     alone = sp.ProMP(n_basis=8).fit([sp.io.read_trajectory(p).y for p in sorted((tmp_path / "tasks" / "reach").iterdir())])
     np.testing.assert_array_equal(reach.weight_mean_, alone.weight_mean_)
+
+
+def test_batch_skill_makes_one_skill_per_folder(tmp_path: Path) -> None:
+    rng = np.random.RandomState(0)
+    for task in ("a", "b"):
+        for i in range(3):
+            s = np.linspace(0.0, 1.0, 150)[:, None]
+            reach = np.hstack([s, 0.5 * s]) + rng.normal(0, 1e-3, (150, 2))
+            hold = np.tile(reach[-1], (150, 1)) + rng.normal(0, 1e-3, (150, 2))
+            sp.io.write_trajectory(tmp_path / "tasks" / task / f"demo{i}.csv", np.vstack([reach, hold]))
+    settings = {"method": "spectral", "seed": 0, "quaternion_dims": None}
+    summary = run_batch("skill", [str(tmp_path / "tasks" / "*")], tmp_path / "out", settings, workers=1, verbose=False)
+    assert (summary["done"], summary["failed"]) == (2, 0)
+    entry = json.loads((tmp_path / "out" / "manifest.jsonl").read_text().splitlines()[0])
+    skill = sp.Skill.load(tmp_path / "out" / entry["output"])
+    demos = [sp.io.read_trajectory(p).y for p in sorted(Path(entry["input"]).iterdir())]
+    alone = sp.Skill(segmenter=sp.SpectralSegmenter(random_state=0), random_state=0).fit(demos)
+    np.testing.assert_array_equal(skill.generate(start=demos[0][0]).trajectory, alone.generate(start=demos[0][0]).trajectory)

@@ -31,7 +31,7 @@ from ._progress import progress
 from .exceptions import ValidationError
 from .io import atomic_path, is_bag, write_text
 
-__all__ = ["expand_inputs", "segment_file", "learn_folder", "run_batch", "TASKS"]
+__all__ = ["expand_inputs", "segment_file", "learn_folder", "skill_folder", "run_batch", "TASKS"]
 
 MANIFEST = "manifest.jsonl"
 _SUFFIXES = (".csv", ".npz", ".npy", ".bag", ".mcap")
@@ -112,27 +112,50 @@ def segment_file(path: str, settings: dict[str, Any]) -> dict[str, Any]:
     return result
 
 
+def _folder_demonstrations(path: str, settings: dict[str, Any], task: str) -> tuple[list[Any], Any]:
+    """The demonstrations in a folder (every trajectory file, or bag with ``topic``, in it) and their times."""
+    from .exceptions import DataFileError
+    from .io import read_demonstrations
+
+    folder = Path(path)
+    if not folder.is_dir() or is_bag(folder):
+        raise DataFileError(f"batch {task} takes one folder of demonstrations per model; {path!r} is not one")
+    files = sorted(p for p in folder.iterdir() if (p.is_file() and p.suffix.lower() in _SUFFIXES) or is_bag(p))
+    if not files:
+        raise DataFileError(f"{path!r} holds no demonstration file")
+    return read_demonstrations(files, settings.get("topic"), settings.get("fields"))
+
+
 def learn_folder(path: str, settings: dict[str, Any]) -> Any:
-    """Learn one ProMP from the demonstrations in a folder (every trajectory file, or bag with ``topic``, in it).
+    """Learn one ProMP from the demonstrations in a folder.
 
     ``settings``: ``n_basis``, ``topic``, ``fields``. What ``segpromp learn FILES...`` does for
     one task's demonstrations; returns the fitted ProMP.
     """
-    from .exceptions import DataFileError
-    from .io import read_demonstrations
     from .promp import ProMP
 
-    folder = Path(path)
-    if not folder.is_dir() or is_bag(folder):
-        raise DataFileError(f"batch learn takes one folder of demonstrations per model; {path!r} is not one")
-    files = sorted(p for p in folder.iterdir() if (p.is_file() and p.suffix.lower() in _SUFFIXES) or is_bag(p))
-    if not files:
-        raise DataFileError(f"{path!r} holds no demonstration file")
-    demos, times = read_demonstrations(files, settings.get("topic"), settings.get("fields"))
+    demos, times = _folder_demonstrations(path, settings, "learn")
     return ProMP(n_basis=settings.get("n_basis", 20)).fit(demos, t=times)
 
 
-TASKS = {"segment": segment_file, "learn": learn_folder}
+def skill_folder(path: str, settings: dict[str, Any]) -> Any:
+    """Learn one :class:`~segpromp.skill.Skill` from the demonstrations in a folder.
+
+    ``settings``: ``method`` (``"deep"`` or ``"spectral"``), ``seed``, ``quaternion_dims``,
+    ``topic``, ``fields``. What ``segpromp skill learn FILES...`` does; returns the fitted skill.
+    """
+    from .skill import Skill
+
+    demos, times = _folder_demonstrations(path, settings, "skill")
+    segmenter = None
+    if settings.get("method", "deep") == "spectral":
+        from .segmentation import SpectralSegmenter
+
+        segmenter = SpectralSegmenter(random_state=settings.get("seed", 0))
+    return Skill(segmenter=segmenter, quaternion_dims=settings.get("quaternion_dims"), random_state=settings.get("seed", 0)).fit(demos, t=times)
+
+
+TASKS = {"segment": segment_file, "learn": learn_folder, "skill": skill_folder}
 
 
 def _run_task(task: str, path: str, settings: dict[str, Any]) -> tuple[str, Any, float]:
@@ -187,7 +210,7 @@ def run_batch(
 
     Parameters
     ----------
-    task : {"segment", "learn"}
+    task : {"segment", "learn", "skill"}
         ``segment``: each recording (:func:`segment_file`, a JSON result); ``learn``: each
         folder of demonstrations (:func:`learn_folder`, a ProMP model file).
     inputs : sequence of str or Path
@@ -209,7 +232,7 @@ def run_batch(
     require("distributed", "batch", "Batch runs")
     from distributed import Client, LocalCluster, as_completed
 
-    paths = expand_inputs(inputs, folders=task == "learn")
+    paths = expand_inputs(inputs, folders=task != "segment")
     if not paths:
         raise ValidationError("the inputs name no recording")
     out = Path(out_dir)
@@ -252,7 +275,7 @@ def run_batch(
                 entry = {"input": str(path), "hash": content, "settings": key, "status": status,
                          "error": None, "seconds": seconds, "output": None}
                 if status == "done":  # the result is in place before the manifest says so
-                    if task == "learn":
+                    if task != "segment":  # a model: a ProMP or a Skill
                         name = _output_name(path, content, ".npz")
                         result.save(out / name)
                     else:

@@ -223,6 +223,11 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 
     if args.task == "learn":
         settings = {"n_basis": args.n_basis, "topic": args.topic, "fields": args.fields}
+    elif args.task == "skill":
+        if args.method not in ("deep", "spectral"):
+            raise UsageError(f"segpromp batch skill: --method must be deep or spectral, got {args.method}")
+        settings = {"method": args.method, "seed": args.seed, "quaternion_dims": args.quaternion_dims,
+                    "topic": args.topic, "fields": args.fields}
     else:
         settings = {"method": args.method, "n_states": args.n_states, "seed": args.seed, "topic": args.topic, "fields": args.fields}
     summary = run_batch(args.task, args.inputs, args.out, settings, workers=args.workers, scheduler=args.scheduler,
@@ -351,12 +356,14 @@ def build_parser() -> argparse.ArgumentParser:
     plot.set_defaults(run=_cmd_plot)
 
     batch = commands.add_parser("batch", help="run a command on many recordings at once, on Dask")
-    batch.add_argument("task", choices=["segment", "learn"], help="segment each recording, or learn a ProMP from each folder of demonstrations")
+    batch.add_argument("task", choices=["segment", "learn", "skill"],
+                       help="segment each recording, or learn a ProMP (learn) or a Skill (skill) from each folder of demonstrations")
     batch.add_argument("inputs", nargs="+", help="files, folders or glob patterns (learn: one folder per model)")
     batch.add_argument("--n-basis", type=_at_least(1), default=20, help="learn: bases per dimension (default 20)")
     batch.add_argument("--out", type=Path, required=True, help="folder for one result per input and manifest.jsonl")
     batch.add_argument("--method", choices=["peaks", "spectral", "deep"], default="spectral")
     batch.add_argument("--n-states", type=_at_least(1), default=None)
+    batch.add_argument("--quaternion-dims", type=_ints, default=None, metavar="I,J,K,L", help="skill: columns holding a unit quaternion")
     batch.add_argument("--seed", type=int, default=0)
     batch.add_argument("--workers", type=_at_least(1), default=2, help="worker processes of the embedded cluster (default 2)")
     batch.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://host:8786")
