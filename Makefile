@@ -12,11 +12,11 @@ export SEGPROMP_DATA
 $(VENV)/.base: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q $(TORCH)
-	$(PY) -m pip install -q -e ".[deep,plot,data]"
+	$(PY) -m pip install -q -e ".[deep,plot,data,sim]"
 	touch $@
 
 $(VENV)/.test: $(VENV)/.base
-	$(PY) -m pip install -q -e ".[deep,plot,data,ros,batch,test]"
+	$(PY) -m pip install -q -e ".[deep,plot,data,sim,ros,batch,test]"
 	touch $@
 
 # The peers (claspy pulls numba, which caps numpy) get their own environment, so that the
@@ -26,7 +26,7 @@ BENCH_ARGS ?=
 $(BENCH_VENV)/.bench: pyproject.toml
 	$(PYTHON) -m venv $(BENCH_VENV)
 	$(BENCH_VENV)/bin/python -m pip install -q $(TORCH)
-	$(BENCH_VENV)/bin/python -m pip install -q -e ".[deep,plot,data,ros,batch,bench]"
+	$(BENCH_VENV)/bin/python -m pip install -q -e ".[deep,plot,data,sim,ros,batch,bench]"
 	touch $@
 
 demo: $(VENV)/.base

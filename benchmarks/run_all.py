@@ -23,6 +23,7 @@ BENCHMARKS = {
     "bags": "bags.py",
     "batch": "batch.py",
     "skill": "skill.py",
+    "robot": "robot.py",
 }
 
 

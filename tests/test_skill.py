@@ -312,3 +312,11 @@ def test_cli_skill_learn_generate_plot(tmp_path, capsys):
     assert main(["plot", "skill", str(out), "--out", str(tmp_path / "skill.png")]) == 0
     assert (tmp_path / "skill.png").stat().st_size > 0
     assert main(["skill", "generate", str(out), "--seed", "1", "--out", str(tmp_path / "x.csv")]) == 2
+
+
+def test_runs_outside_the_order_are_shared_between_their_neighbours():
+    from segpromp.skill import _phase_spans
+
+    runs = [(0, 10, 0), (10, 14, 5), (14, 20, 1), (20, 22, 6)]
+    assert _phase_spans(runs, [0, -1, 1, -1]) == [(0, 0, 12), (1, 12, 22)]
+    assert _phase_spans([(0, 5, 3), (5, 9, 0)], [-1, 0]) == [(0, 0, 9)]

@@ -38,7 +38,7 @@ _EXPORTS = {
     "DataFileError": "segpromp.exceptions",
     "InfeasibleError": "segpromp.exceptions",
 }
-_SUBMODULES = {"datasets", "metrics", "io", "plotting", "segmentation", "exceptions"}
+_SUBMODULES = {"datasets", "metrics", "io", "plotting", "segmentation", "exceptions", "robot"}
 
 __all__ = sorted([*_EXPORTS, *_SUBMODULES, "__version__"])
 

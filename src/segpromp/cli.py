@@ -281,6 +281,57 @@ def _cmd_skill_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _obstacle(text: str) -> tuple[list[float], float]:
+    values = _floats(text)
+    if len(values) != 4 or values[3] <= 0:
+        raise argparse.ArgumentTypeError(f"--obstacle must be x,y,z,r with r > 0 (m), got {text!r}")
+    return values[:3], values[3]
+
+
+def _cmd_execute(args: argparse.Namespace) -> int:
+    from .io import read_recording
+    from .robot import SimulatedArm, plan_around
+
+    if args.animate is not None:
+        from .plotting import animation_path
+
+        animation_path(args.animate)
+    t = None
+    if args.path.suffix.lower() == ".npz" and _model_class_or_none(args.path) == "Skill":
+        from .skill import Skill
+
+        source = Skill.load(args.path).generate()
+        trajectory, t = source.trajectory, None
+    else:
+        recording = read_recording(args.path, args.topic, args.fields)
+        source, trajectory, t = recording.y, recording.y, recording.t
+    with SimulatedArm(args.robot) as arm:
+        for center, radius in args.obstacle:
+            arm.add_obstacle(center, radius)
+        if args.avoid:
+            execution = plan_around(arm, trajectory, margin=args.margin, quaternion_dims=args.quaternion_dims, controller=args.controller)
+        else:
+            execution = arm.execute(trajectory, t=t, quaternion_dims=args.quaternion_dims, controller=args.controller)
+        summary = execution.summary()
+        if args.animate is not None:
+            summary["animation"] = str(execution.render(args.animate))
+    _write_json(summary, args.out)
+    if not execution.ok:
+        raise UsageError("segpromp execute: the execution is not ok: " + "; ".join(execution.reasons))
+    return 0
+
+
+def _model_class_or_none(path: Path) -> str | None:
+    """The model class of a model file, or None for a trajectory ``.npz``."""
+    from .exceptions import ModelFileError
+    from .io import model_class
+
+    try:
+        return model_class(path)
+    except ModelFileError:
+        return None
+
+
 def _read_json(path: Path) -> dict[str, Any]:
     from .exceptions import DataFileError
 
@@ -392,6 +443,19 @@ def build_parser() -> argparse.ArgumentParser:
     skill_generate.add_argument("--seed", type=int, default=None, help="seed of --sample")
     skill_generate.add_argument("--out", type=Path, required=True, help="trajectory file (.csv or .npz)")
     skill_generate.set_defaults(run=_cmd_skill_generate)
+
+    execute = commands.add_parser("execute", help="run a trajectory or a skill on a simulated arm (pybullet) and check it")
+    execute.add_argument("path", type=Path, help="trajectory file (positions first) or skill file (.npz)")
+    execute.add_argument("--robot", choices=["kuka_iiwa", "franka_panda"], default="kuka_iiwa")
+    execute.add_argument("--obstacle", type=_obstacle, action="append", default=[], metavar="X,Y,Z,R", help="a sphere (repeatable)")
+    execute.add_argument("--avoid", action="store_true", help="adapt the motion around the obstacles first (whole arm)")
+    execute.add_argument("--margin", type=float, default=0.02, help="clearance kept by --avoid, in m (default 0.02)")
+    execute.add_argument("--quaternion-dims", type=_ints, default=None, metavar="I,J,K,L", help="also track this xyzw quaternion")
+    execute.add_argument("--controller", choices=["kinematic", "position"], default="kinematic")
+    execute.add_argument("--animate", type=Path, default=None, metavar="RUN.gif", help="write an animation")
+    execute.add_argument("--out", type=Path, default=None, help="JSON summary (default: stdout)")
+    _add_bag_options(execute)
+    execute.set_defaults(run=_cmd_execute)
 
     adapt = commands.add_parser("adapt", help="online adaptation to a disturbed execution, step by step")
     adapt.add_argument("model", type=Path, nargs="?", default=None, help="ProMP model file (default: built-in disturbed paper trajectories)")

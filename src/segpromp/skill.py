@@ -169,6 +169,26 @@ def _align(sequence: tuple[int, ...], order: tuple[int, ...]) -> list[int]:
     return match
 
 
+def _phase_spans(runs: list[tuple[int, int, int]], match: list[int]) -> list[tuple[int, int, int]]:
+    """``(phase, start, stop)`` of a demonstration's matched phases; the runs outside the task's order are shared out.
+
+    The order defines the task's phases; a stretch of runs the segmenter found in this
+    demonstration only is part of the motion around it, so it is split at its middle between
+    the matched phases on either side (all of it to the one side there is, at an end).
+    Dropping it instead would cut those phases' instances short, and their time-normalised
+    copies would no longer line up with the others.
+    """
+    matched = [(phase, start, stop) for (start, stop, _), phase in zip(runs, match) if phase >= 0]
+    if not matched:
+        return []
+    spans = [[phase, start, stop] for phase, start, stop in matched]
+    spans[0][1], spans[-1][2] = runs[0][0], runs[-1][1]
+    for left, right in zip(spans[:-1], spans[1:]):
+        middle = (left[2] + right[1]) // 2
+        left[2], right[1] = middle, middle
+    return [tuple(span) for span in spans]
+
+
 def _phase_graph(sequences: list[tuple[int, ...]], order: tuple[int, ...]) -> PhaseGraph:
     states = tuple(sorted({s for seq in sequences for s in seq}))
     index = {s: i for i, s in enumerate(states)}
@@ -390,9 +410,8 @@ class Skill(BaseEstimator):
         order = _reference_order(sequences)
         instances: list[list[tuple[int, int, int]]] = [[] for _ in order]
         for demo, (demo_runs, seq) in enumerate(zip(runs, sequences)):
-            for (start, stop, _), phase in zip(demo_runs, _align(seq, order)):
-                if phase >= 0:
-                    instances[phase].append((demo, start, stop))
+            for phase, start, stop in _phase_spans(demo_runs, _align(seq, order)):
+                instances[phase].append((demo, start, stop))
 
         rng = check_random_state(self.random_state)
         self.primitives_, self.kinds_, self.rhythmic_shares_, self.durations_, self.context_models_ = [], [], [], [], []
