@@ -425,3 +425,17 @@ def test_replanning_keeps_position_and_velocity_and_clears_the_obstacle(promp2d)
 def test_bad_drift_and_detector_arguments(promp3, kwargs, match) -> None:
     with pytest.raises(ValidationError, match=match):
         OnlineAdapter(promp3, **kwargs)
+
+
+def test_avoid_obstacles_windows_limit_an_obstacle_to_its_phases():
+    z = np.linspace(0.0, 1.0, 100)
+    demos = [np.column_stack([z, 0.01 * i + 0 * z]) for i in range(5)]
+    promp = sp.ProMP(n_basis=15).fit(demos)
+    center, radius = np.array([[0.5, 0.02]]), 0.1
+    outside = sp.avoid_obstacles(promp, center, radius, z=z, windows=[(0.0, 0.2)])
+    np.testing.assert_allclose(outside.mean(z), promp.mean(z))  # the obstacle is not there then
+    inside = sp.avoid_obstacles(promp, center, radius, z=z, windows=[(0.3, 0.7)])
+    distance = np.linalg.norm(inside.mean(z) - center, axis=1)
+    assert np.all(distance[(z >= 0.3) & (z <= 0.7)] >= radius - 1e-9)
+    with pytest.raises(sp.ValidationError, match="windows"):
+        sp.avoid_obstacles(promp, center, radius, z=z, windows=[(0.0, 0.2), (0.3, 0.4)])

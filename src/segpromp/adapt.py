@@ -540,6 +540,7 @@ def avoid_obstacles(
     max_iter: int = 100,
     tol: float = 1e-4,
     return_info: bool = False,
+    windows: Any = None,
 ) -> ProMP | tuple[ProMP, dict[str, Any]]:
     """Move a ProMP's mean out of spherical obstacles, as little as the distribution allows.
 
@@ -588,6 +589,10 @@ def avoid_obstacles(
     return_info : bool
         Also return a dict with ``iterations``, ``min_clearance`` (smallest distance minus
         ``radius + margin`` over the phases checked) and ``mahalanobis`` (``√((w-μ)ᵀΣ⁻¹(w-μ))``).
+    windows : array-like of shape (M, 2), optional
+        ``(z_start, z_stop)``: obstacle ``m`` only applies at the phases within its window (an
+        obstacle that exists for part of the motion, or one seen from a moving frame, such as
+        an obstacle as a link of the arm sees it). Default: every obstacle at every phase.
 
     Returns
     -------
@@ -629,8 +634,15 @@ def avoid_obstacles(
     def positions(w: np.ndarray) -> np.ndarray:
         return phi @ w[:n_sub].reshape(n_coords, n_basis).T  # (T, d)
 
+    applies = np.ones((phases.size, c.shape[0]), dtype=bool)
+    if windows is not None:
+        bounds = check_finite_array(windows, "windows", ndim=2)
+        if bounds.shape != (c.shape[0], 2):
+            raise ValidationError(f"windows must have one (z_start, z_stop) row per obstacle ({c.shape[0]}, 2), got {bounds.shape}")
+        applies = (phases[:, None] >= bounds[None, :, 0]) & (phases[:, None] <= bounds[None, :, 1])
+
     def clearance(p: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(p[:, None, :] - c[None], axis=2) - need  # (T, M)
+        return np.where(applies, np.linalg.norm(p[:, None, :] - c[None], axis=2) - need, np.inf)  # (T, M)
 
     def solve(normals: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, float]:
         idx_t, idx_m = np.nonzero(active)
@@ -660,10 +672,10 @@ def avoid_obstacles(
         p = positions(w)
         diff = p[:, None, :] - c[None]  # (T, M, d)
         dist = np.linalg.norm(diff, axis=2)
-        if iterations == 1 and np.all(dist >= need):
+        if iterations == 1 and np.all((dist >= need) | ~applies):
             break  # the original mean is already clear
         normals = diff / np.maximum(dist, np.finfo(float).tiny)[:, :, None]
-        active = dist < 1.5 * need + 1e-12
+        active = (dist < 1.5 * need + 1e-12) & applies
         for m in range(c.shape[0]):
             for start, stop in _runs(active[:, m]):
                 if np.any(dist[start:stop, m] < need[m]):

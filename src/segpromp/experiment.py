@@ -104,6 +104,35 @@ def grating_skill(seed: int = 0) -> tuple[dict[str, Any], Any]:
     return summary, figure
 
 
+def grating_execution(out: Path) -> dict[str, Any]:
+    """The first grating demonstration on a simulated iiwa, a 5 cm sphere on the mean reach path; writes ``execute.gif``.
+
+    ``plan_around`` is tried first; where it cannot clear the arm it says why, and the
+    demonstration is executed as recorded, its collision reported and shown.
+    """
+    from .datasets.real import load_grating
+    from .exceptions import InfeasibleError
+    from .robot import SimulatedArm, plan_around
+
+    data = load_grating()
+    center = np.mean([d[lab == 1][np.count_nonzero(lab == 1) // 2, :3] for d, lab in zip(data.demos, data.labels)], axis=0)
+    demo = data.demos[0]
+    summary: dict[str, Any] = {"robot": "kuka_iiwa", "obstacle": {"center": center.tolist(), "radius": 0.05}, "margin": 0.02}
+    with SimulatedArm("kuka_iiwa") as arm:
+        arm.add_obstacle(center, 0.05)
+        start = time.perf_counter()
+        try:
+            execution = plan_around(arm, demo, margin=0.02)
+            summary["plan_around"] = "cleared"
+        except InfeasibleError as exc:
+            summary["plan_around"] = f"infeasible: {exc}"
+            execution = arm.execute(demo)
+        summary["seconds"] = time.perf_counter() - start
+        summary["execution"] = execution.summary()
+        summary["animation"] = str(execution.render(out / "execute.gif", every=60))
+    return summary
+
+
 def _scores(true_cps: np.ndarray, cps: np.ndarray, n: int) -> dict[str, float]:
     return {"covering": covering(true_cps, cps, n), "f1": f1_score(true_cps, cps, n)}
 
@@ -112,7 +141,7 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
     """Run the experiment, write ``report.json`` and the figures to ``out_dir``; returns the report."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stages = Stages(6, "segpromp demo", enabled=verbose)
+    stages = Stages(7, "segpromp demo", enabled=verbose)
 
     stages.step(f"generating the paper trajectory (seed {seed})")
     t, y, truth = paper_trajectory(random_state=seed)
@@ -147,6 +176,12 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
         skill_summary, skill_figure = grating_skill(seed)
     except (ImportError, DataFileError) as exc:
         skill_summary, skill_figure = {"skipped": str(exc)}, None
+
+    stages.step("beyond the paper: a grating demonstration on a simulated iiwa, an obstacle on its reach path")
+    try:
+        execution_summary = grating_execution(out)
+    except (ImportError, DataFileError) as exc:
+        execution_summary = {"skipped": str(exc)}
 
     stages.step(f"writing the report and figures to {out}")
     mse = lambda a, b: float(np.mean((a - b) ** 2))  # noqa: E731
@@ -195,7 +230,7 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
             t, truth.clean, {"paper baseline (10 bases)": baseline_rec, "segpromp library": ours_rec}
         ),
     }
-    report["beyond_the_paper"] = {"lasa_conditioning": lasa_summary, "grating_skill": skill_summary}
+    report["beyond_the_paper"] = {"lasa_conditioning": lasa_summary, "grating_skill": skill_summary, "grating_execution": execution_summary}
     if lasa_figure is not None:
         figures["lasa_conditioning.png"] = lasa_figure
     if skill_figure is not None:

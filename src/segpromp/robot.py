@@ -362,6 +362,22 @@ class SimulatedArm:
             q = self._refine(q, target, orientation)
         return q
 
+    def contact_offset_obstacle(self, q: np.ndarray) -> tuple[np.ndarray, float]:
+        """The obstacle a link touches at posture ``q``, as the end effector sees it.
+
+        A link point ``p_link = p_ee + o`` clears an obstacle ``(c, r)`` exactly when the end
+        effector clears ``(c - o, r)`` (for the arm in that posture): that sphere, for the
+        closest contact, is returned.
+        """
+        self.set_joints(q)
+        best = None
+        for body, center, radius in self._obstacles:
+            for point in self.p.getClosestPoints(self.body, body, distance=10.0, physicsClientId=self.client):
+                if best is None or point[8] < best[0][8]:
+                    best = (point, center, radius)
+        point, center, radius = best
+        return center - (np.array(point[5]) - self.forward()[0]), radius
+
     def clearance(self) -> tuple[float, str]:
         """Smallest distance of any link of the arm to any obstacle at the current posture, and that link."""
         best, name = np.inf, ""
@@ -554,8 +570,11 @@ def plan_around(arm: SimulatedArm, source: Any, margin: float = 0.02, position_d
     obstacles do not touch stays exactly as asked. The arm follows it with its links kept
     ``margin`` from the obstacles by null-space motion (``execute(safety=margin)``). The execution is then checked: the end
     effector must keep ``radius + margin`` and no link may touch. Where either fails, the end
-    effector's clearance grows by the shortfall (by the depth of the contact plus ``margin``
-    where a link touches), and the check runs again, at most ``max_attempts`` times.
+    effector's clearance grows by the shortfall; where a link touches, the end effector is
+    also kept, over that stretch of the motion (``avoid_obstacles(windows=...)``), from the
+    obstacle as that link sees it: the obstacle shifted by the offset from the end effector to
+    the link's contact point (:meth:`SimulatedArm.contact_offset_obstacle`). Then the check runs
+    again, at most ``max_attempts`` times.
 
     Returns
     -------
@@ -579,16 +598,18 @@ def plan_around(arm: SimulatedArm, source: Any, margin: float = 0.02, position_d
     z = np.linspace(0.0, 1.0, trajectory.shape[0])
     base = model.mean(z)
     extra = 0.0
+    real = len(radii)
+    windows = [(0.0, 1.0)] * real
     where, worst = "", 0
     for _ in range(max_attempts):
         try:
-            adapted = avoid_obstacles(model, centers, radii, margin=margin + extra, z=z, max_iter=300)
+            adapted = avoid_obstacles(model, centers, radii, margin=margin + extra, z=z, max_iter=300, windows=windows)
         except InfeasibleError as exc:
             raise InfeasibleError(f"the end effector cannot keep {margin + extra:.3f} m from the obstacles: {exc}") from exc
         planned = trajectory.copy()
         planned[:, pos_dims] += adapted.mean(z) - base
         execution = arm.execute(planned, times, pos_dims, quaternion_dims, controller, safety=margin)
-        end_clear = np.min(np.linalg.norm(execution.achieved[:, None, :3] - centers[None], axis=2) - radii[None], axis=1)
+        end_clear = np.min(np.linalg.norm(execution.achieved[:, None, :3] - centers[None, :real], axis=2) - radii[None, :real], axis=1)
         short = margin - end_clear.min()
         touching = np.flatnonzero(execution.min_clearance < 0.0)
         if touching.size == 0 and short <= 1e-4:
@@ -597,7 +618,16 @@ def plan_around(arm: SimulatedArm, source: Any, margin: float = 0.02, position_d
             return execution
         if touching.size:
             worst = int(touching[np.argmin(execution.min_clearance[touching])])
-            extra += -execution.min_clearance[worst] + margin
+            # the end effector must clear the obstacle as that link sees it, where it touched
+            low, high = worst, worst
+            while low > 0 and execution.min_clearance[low - 1] < margin:
+                low -= 1
+            while high < len(z) - 1 and execution.min_clearance[high + 1] < margin:
+                high += 1
+            pad = high - low + 1
+            center, radius = arm.contact_offset_obstacle(execution.joint_positions[worst])
+            centers, radii = np.vstack([centers, center]), np.append(radii, radius)
+            windows.append((z[max(0, low - pad)], z[min(len(z) - 1, high + pad)]))
             where = f"link {execution.closest_link[worst]} penetrates an obstacle by {-execution.min_clearance[worst] * 1000:.1f} mm"
         else:
             worst = int(np.argmin(end_clear))
