@@ -362,6 +362,10 @@ class SimulatedArm:
             q = self._refine(q, target, orientation)
         return q
 
+    def moves_with_end_effector(self, link: str) -> bool:
+        """Whether ``link`` is rigidly attached to the end effector (after the last arm joint: flange, hand, fingers)."""
+        return link in self.link_names and self.link_names.index(link) >= self.joints[-1]
+
     def contact_offset_obstacle(self, q: np.ndarray) -> tuple[np.ndarray, float]:
         """The obstacle a link touches at posture ``q``, as the end effector sees it.
 
@@ -570,8 +574,9 @@ def plan_around(arm: SimulatedArm, source: Any, margin: float = 0.02, position_d
     obstacles do not touch stays exactly as asked. The arm follows it with its links kept
     ``margin`` from the obstacles by null-space motion (``execute(safety=margin)``). The execution is then checked: the end
     effector must keep ``radius + margin`` and no link may touch. Where either fails, the end
-    effector's clearance grows by the shortfall; where a link touches, the end effector is
-    also kept, over that stretch of the motion (``avoid_obstacles(windows=...)``), from the
+    effector's clearance grows by the shortfall, or by the depth of the contact where the
+    touching link moves with the end effector (flange, hand, fingers); where another link
+    touches, the end effector is also kept, over that stretch of the motion (``avoid_obstacles(windows=...)``), from the
     obstacle as that link sees it: the obstacle shifted by the offset from the end effector to
     the link's contact point (:meth:`SimulatedArm.contact_offset_obstacle`). Then the check runs
     again, at most ``max_attempts`` times.
@@ -625,9 +630,12 @@ def plan_around(arm: SimulatedArm, source: Any, margin: float = 0.02, position_d
             while high < len(z) - 1 and execution.min_clearance[high + 1] < margin:
                 high += 1
             pad = high - low + 1
-            center, radius = arm.contact_offset_obstacle(execution.joint_positions[worst])
-            centers, radii = np.vstack([centers, center]), np.append(radii, radius)
-            windows.append((z[max(0, low - pad)], z[min(len(z) - 1, high + pad)]))
+            if arm.moves_with_end_effector(execution.closest_link[worst]):
+                extra += -execution.min_clearance[worst] + 0.5 * margin  # the tool's own body is thicker than its point
+            else:
+                center, radius = arm.contact_offset_obstacle(execution.joint_positions[worst])
+                centers, radii = np.vstack([centers, center]), np.append(radii, radius)
+                windows.append((z[max(0, low - pad)], z[min(len(z) - 1, high + pad)]))
             where = f"link {execution.closest_link[worst]} penetrates an obstacle by {-execution.min_clearance[worst] * 1000:.1f} mm"
         else:
             worst = int(np.argmin(end_clear))
