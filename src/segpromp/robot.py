@@ -241,8 +241,7 @@ class SimulatedArm:
 
     # ------------------------------------------------------------ kinematics
     def set_joints(self, q: np.ndarray) -> None:
-        for j, value in zip(self.joints, q):
-            self.p.resetJointState(self.body, j, float(value), physicsClientId=self.client)
+        self.p.resetJointStatesMultiDof(self.body, self.joints, [[float(v)] for v in q], physicsClientId=self.client)
 
     def joint_state(self) -> np.ndarray:
         return np.array([s[0] for s in self.p.getJointStates(self.body, self.joints, physicsClientId=self.client)])
@@ -631,7 +630,7 @@ def plan_around(arm: SimulatedArm, source: Any, margin: float = 0.02, position_d
                 high += 1
             pad = high - low + 1
             if arm.moves_with_end_effector(execution.closest_link[worst]):
-                extra += -execution.min_clearance[worst] + 0.5 * margin  # the tool's own body is thicker than its point
+                extra += -execution.min_clearance[worst] + 0.5 * margin  # the tool's point already keeps the margin itself
             else:
                 center, radius = arm.contact_offset_obstacle(execution.joint_positions[worst])
                 centers, radii = np.vstack([centers, center]), np.append(radii, radius)
