@@ -242,7 +242,35 @@ def _batch(folder: Path, draw: Any) -> tuple[list[str], list[Path]]:
     return ["batch", "segment", *inputs, "--out", str(out), "--quiet"], [out]
 
 
+def _skill(folder: Path, draw: Any) -> tuple[list[str], list[Path]]:
+    out = folder / "out" / "skill.npz"
+    if draw(st.booleans()):
+        good = io.write_trajectory(folder / "good.csv", np.column_stack([np.linspace(0, 1, 60)] * 2))
+        return ["skill", "learn", str(good), str(_bad_trajectory(folder, draw)), "--method", "spectral", "--out", str(out)], [out]
+    run = folder / "out" / "run.csv"
+    if draw(st.booleans()):
+        return ["skill", "generate", str(_bad_model(folder, draw)), "--out", str(run)], [run]
+    figure = folder / "out" / "skill.png"
+    return ["plot", "skill", str(_bad_model(folder, draw)), "--out", str(figure)], [figure]
+
+
+def _execute(folder: Path, draw: Any) -> tuple[list[str], list[Path]]:
+    pytest.importorskip("pybullet")
+    out = folder / "out" / "exec.json"
+    choice = draw(st.sampled_from(["trajectory", "obstacle", "animation"]))
+    if choice == "trajectory":
+        return ["execute", str(_bad_trajectory(folder, draw)), "--out", str(out)], [out]
+    good = io.write_trajectory(folder / "path.csv", np.column_stack([np.full(20, 0.45), np.linspace(-0.2, 0.2, 20), np.full(20, 0.5)]))
+    if choice == "obstacle":
+        obstacle = draw(st.sampled_from(["1,2,3", "0,0,0,-1", "a,b,c,d"]))
+        return ["execute", str(good), f"--obstacle={obstacle}", "--out", str(out)], [out]
+    animation = folder / "anim" / draw(st.sampled_from(["a.xyz", "a.png", "a"]))
+    return ["execute", str(good), "--animate", str(animation), "--out", str(out)], [out, animation]
+
+
 COMMANDS: dict[str, Command] = {
+    "skill": _skill,
+    "execute": _execute,
     "batch": _batch,
     "segment": _segment,
     "learn": _learn,
