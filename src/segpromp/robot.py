@@ -337,8 +337,8 @@ class SimulatedArm:
                 for point in p.getClosestPoints(self.body, body, distance=safety, physicsClientId=self.client):
                     if point[3] >= 0 and (best is None or point[8] < best[8]):
                         best = point
-            if best is None or best[8] >= safety:
-                break
+            if best is None or best[8] >= safety or best[3] >= self.joints[-1]:
+                break  # clear, or the tool itself: only moving the end effector moves it (plan_around does)
             link = best[3]
             state = p.getLinkState(self.body, link, computeForwardKinematics=True, physicsClientId=self.client)
             rotation = np.array(p.getMatrixFromQuaternion(state[5])).reshape(3, 3)
