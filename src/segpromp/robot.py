@@ -272,7 +272,7 @@ class SimulatedArm:
         for _ in range(iterations):
             self.set_joints(q)
             kwargs = {"lowerLimits": lower.tolist(), "upperLimits": upper.tolist(), "jointRanges": ranges, "restPoses": rests,
-                      "maxNumIterations": 100, "residualThreshold": 1e-6, "physicsClientId": self.client}
+                      "maxNumIterations": 20, "residualThreshold": 1e-4, "physicsClientId": self.client}
             if orientation is None:
                 solution = p.calculateInverseKinematics(self.body, self.end_effector, target.tolist(), **kwargs)
             else:
