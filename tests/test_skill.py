@@ -320,3 +320,19 @@ def test_runs_outside_the_order_are_shared_between_their_neighbours():
     runs = [(0, 10, 0), (10, 14, 5), (14, 20, 1), (20, 22, 6)]
     assert _phase_spans(runs, [0, -1, 1, -1]) == [(0, 0, 12), (1, 12, 22)]
     assert _phase_spans([(0, 5, 3), (5, 9, 0)], [-1, 0]) == [(0, 0, 9)]
+
+
+def test_the_start_informs_every_phase_through_the_task_distribution():
+    # the retreat's end follows the start: a demonstration that starts higher ends higher
+    rng = np.random.RandomState(3)
+    demos, labels = [], []
+    for _ in range(8):
+        lift = rng.uniform(-0.1, 0.1)
+        start, work, end = np.array([0.0, 0.0, 0.5 + lift]), np.array([0.4, 0.1, 0.1]), np.array([0.0, 0.2, 0.4 + lift])
+        y = np.vstack([_min_jerk(start, work, 100), _min_jerk(work, end, 100)]) + rng.normal(0, 1e-4, (200, 3))
+        demos.append(y)
+        labels.append(np.repeat([0, 1], 100))
+    skill = sp.Skill(segmenter=GivenLabels(labels)).fit(demos)
+    assert skill.task_mean_.shape == (sum(m.weight_mean_.size for m in skill.primitives_),)
+    low, high = skill.generate(start=[0.0, 0.0, 0.42]), skill.generate(start=[0.0, 0.0, 0.58])
+    assert high.trajectory[-1, 2] - low.trajectory[-1, 2] == pytest.approx(0.16, abs=0.03)

@@ -4,9 +4,11 @@
 demonstration), reads the task's order of phases from the state sequences, and learns one
 primitive per phase of that order: a rhythmic ProMP (:mod:`segpromp.rhythmic`) where the
 instances oscillate, a stroke ProMP otherwise, and a distribution of the phase's duration.
-``Skill.generate`` chains the phases: each is conditioned at its start on the previous
-phase's end position *and velocity*, so the rollout is continuous and smooth, and the
-uncertainty of that end is carried into the next phase.
+``Skill.generate`` first conditions the joint distribution of all phases' weights on the
+start and the goal, so that they inform every phase (a demonstration that starts high often
+ends high), then chains the phases: each is joined to the previous one in position *and
+velocity*, so the rollout is continuous and smooth, and the uncertainty of that boundary is
+carried into the next phase.
 
 A *phase* is one entry of the learned order, not a state: a state the segmenter finds at two
 places of the task (the approach and the retreat of a reach often share a location, hence a
@@ -39,7 +41,7 @@ from .context import ContextualProMP
 from .exceptions import ModelFileError, ValidationError
 from .library import bic_n_basis
 from .orientation import ORDERS, QuaternionChart, check_quaternion_dims
-from .promp import ProMP, _psd_sqrt, restore_fitted
+from .promp import ProMP, _psd_sqrt, restore_fitted, shrinkage_distribution
 from .rhythmic import TREND_BASES, RhythmicProMP, oscillation_share
 from .segmentation.base import BaseSegmenter, labels_to_segments, merge_short_segments
 
@@ -228,6 +230,28 @@ def _circular_draw(angles: np.ndarray, rng: np.random.RandomState | None) -> flo
     return mean if rng is None else float(rng.vonmises(mean, kappa))
 
 
+def _task_distribution(primitives: list[Any], instances: list[list[tuple[int, int, int]]], tangent: list[np.ndarray],
+                       n_demos: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The joint Gaussian of all phases' weights over the demonstrations that hold every phase once.
+
+    One execution's phases are correlated (a demonstration that starts high often ends high):
+    the joint distribution lets a start or a goal inform every phase. It is the same conjugate
+    shrinkage estimate as each primitive's (prior: 1 % of each phase's value variance per
+    weight, one pseudo-demonstration); None with fewer than 2 complete demonstrations.
+    """
+    index = [{demo: k for k, (demo, _, _) in enumerate(members)} for members in instances]
+    complete = [d for d in range(n_demos) if all(d in idx for idx in index)]
+    if len(complete) < 2:
+        return None, None
+    weights, prior = [], []
+    for model, idx, members in zip(primitives, index, instances):
+        weights.append(model.weights_[[idx[d] for d in complete]])
+        values = np.concatenate([tangent[d][a:b] for d, a, b in members])
+        floor = np.maximum(1e-12 * np.mean(values**2, axis=0), np.finfo(float).tiny)
+        prior.append(np.repeat(0.01 * np.maximum(values.var(axis=0), floor), model.weights_.shape[1] // values.shape[1]))
+    return shrinkage_distribution(np.hstack(weights), np.concatenate(prior), 1.0)
+
+
 class _Piece:
     """One phase of a rollout being generated: its time grid, features and weight distribution.
 
@@ -329,6 +353,10 @@ class Skill(BaseEstimator):
         Each phase's instances: ``(demonstration, start, stop)``.
     context_models_ : list of ContextualProMP or None
         With ``contexts``: each phase's weight distribution as a function of the context (eq. 3).
+    task_mean_, task_cov_ : ndarray or None
+        The joint Gaussian of all phases' weights (phases in order, each dimension-major) over
+        the demonstrations that hold every phase; None with fewer than two of them. A start or
+        a goal conditions it, so it informs every phase, not only the first or the last.
     """
 
     def __init__(
@@ -431,6 +459,7 @@ class Skill(BaseEstimator):
                 self.context_models_.append(ContextualProMP(random_state=rng)._fit_from(model, ctx[[d for d, _, _ in members]], 0, rng))
         if ctx is None:
             self.context_models_ = None
+        self.task_mean_, self.task_cov_ = _task_distribution(self.primitives_, instances, tangent, len(recordings))
         self.segmenter_ = segmenter
         self.labels_ = labels
         self.phase_order_ = _phase_graph(sequences, order)
@@ -445,7 +474,6 @@ class Skill(BaseEstimator):
         rhythmic = RhythmicProMP()
         if share >= self.rhythmic_share and min(len(p) for p in pieces) >= 2 * (TREND_BASES + rhythmic.n_basis):
             return rhythmic.fit(pieces, piece_times), "rhythmic", share
-        pieces = [p for p in pieces if len(p) >= 2]
         n_basis = self.n_basis if self.n_basis is not None else bic_n_basis(pieces, self.max_basis, 1e-6)
         n_basis = min(int(n_basis), max(len(p) for p in pieces))
         return ProMP(n_basis=n_basis).fit(pieces), "stroke", share
@@ -520,6 +548,29 @@ class Skill(BaseEstimator):
         model = self.primitives_[phase]
         return model.weight_mean_.copy(), model.weight_cov_.copy()
 
+    def _task_priors(self, sequence: list[int], first: np.ndarray | None, last: np.ndarray | None, context: Any,
+                     n_dims: int) -> list[tuple[np.ndarray, np.ndarray]] | None:
+        """Each phase's weight distribution given the start and the goal, through the joint task distribution.
+
+        Used for the learned order without a context, when the first and last phases are
+        strokes (their start and end rows do not depend on the timing); None otherwise, and
+        the phases then start from their own distributions.
+        """
+        if (self.task_mean_ is None or context is not None or sequence != list(range(self.n_phases_)) or (first is None and last is None)
+                or not all(isinstance(self.primitives_[p], ProMP) for p in (sequence[0], sequence[-1]))):
+            return None
+        sizes = [self.primitives_[p].weight_mean_.size for p in sequence]
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        rows, values = [], []
+        for block, value, z in ((0, first, 0.0), (len(sequence) - 1, last, 1.0)):
+            if value is not None:
+                row = np.zeros((n_dims, offsets[-1]))
+                row[:, offsets[block] : offsets[block + 1]] = _rows(self.primitives_[sequence[block]].basis_(np.array([z])), n_dims)
+                rows.append(row)
+                values.append(value)
+        _, mean, cov = _condition(self.task_mean_, self.task_cov_, np.vstack(rows), np.concatenate(values))
+        return [(mean[offsets[j] : offsets[j + 1]], cov[offsets[j] : offsets[j + 1], offsets[j] : offsets[j + 1]]) for j in range(len(sequence))]
+
     def _check_phases(self, phases: Any) -> list[int]:
         if phases is None:
             return list(range(self.n_phases_))
@@ -586,12 +637,16 @@ class Skill(BaseEstimator):
         rng = check_random_state(random_state) if sample else None
         n_dims = self.n_dims_ - 1 if self.chart_ else self.n_dims_
 
+        priors = self._task_priors(sequence, first, last, context, n_dims)
+        if priors is not None:
+            first = last = None  # already held by every phase's prior
         pieces: list[_Piece] = []
         clock = 0.0
         for position, phase in enumerate(sequence):
             duration, timing = self._timing(phase, rng)
+            prior = priors[position] if priors is not None else self._prior(phase, context)
             if isinstance(self.primitives_[phase], RhythmicProMP) and (pieces or first is not None):
-                mean, cov = self._prior(phase, context)
+                mean, cov = prior
                 if pieces:
                     rows_of = lambda f, v: _rows(np.vstack([f[0], v[0]]), n_dims)  # noqa: E731
                     end_rows = pieces[-1].boundary(-1)
@@ -603,7 +658,7 @@ class Skill(BaseEstimator):
                 duration, timing = self._timing(phase, rng, offset)
             z = np.linspace(0.0, 1.0, max(2, int(round(duration / self.dt_)) + 1))
             features, velocity = self._design(phase, z, duration, timing)
-            piece = _Piece(phase, clock + z * duration, features, velocity, *self._prior(phase, context), n_dims)
+            piece = _Piece(phase, clock + z * duration, features, velocity, *prior, n_dims)
             for index, z_via, y_via in vias:
                 if index == position:
                     piece.pin(_rows(self._design(phase, np.array([z_via]), duration, timing)[0], n_dims), y_via)
@@ -658,6 +713,8 @@ class Skill(BaseEstimator):
         }
         if self.chart_:
             arrays["quaternion_mean"] = self.chart_.mean_quat
+        if self.task_mean_ is not None:
+            arrays["task_mean"], arrays["task_cov"] = self.task_mean_, self.task_cov_
         for i, (model, duration, members) in enumerate(zip(self.primitives_, self.durations_, self.instances_)):
             prefix = f"phase{i}_"
             arrays[prefix + "steps"] = duration.steps
@@ -697,6 +754,10 @@ class Skill(BaseEstimator):
             skill.chart_ = None
             if "quaternion_mean" in arrays:
                 skill.chart_ = QuaternionChart(skill.quaternion_dims, skill.quaternion_order, check_finite_array(arrays["quaternion_mean"], "quaternion_mean", ndim=1))
+            skill.task_mean_ = skill.task_cov_ = None
+            if "task_mean" in arrays:
+                skill.task_mean_ = check_finite_array(arrays["task_mean"], "task_mean", ndim=1)
+                skill.task_cov_ = check_finite_array(arrays["task_cov"], "task_cov", ndim=2)
             skill.primitives_, skill.durations_, skill.instances_ = [], [], []
             has_context = "phase0_contexts" in arrays
             skill.context_models_ = [] if has_context else None
@@ -718,6 +779,9 @@ class Skill(BaseEstimator):
                     ctx = check_finite_array(stored["contexts"], "contexts", ndim=2)
                     gp_arrays = tuple(check_finite_array(stored[k], k) for k in ("components", "component_scale", "thetas"))
                     skill.context_models_.append(ContextualProMP()._fit_from(model, ctx, 0, None, gp_arrays))
+            total = sum(model.weight_mean_.size for model in skill.primitives_)
+            if skill.task_mean_ is not None and (skill.task_mean_.size != total or skill.task_cov_.shape != (total, total)):
+                raise ValueError(f"task_mean and task_cov must cover every phase's weights ({total}), got {skill.task_mean_.shape} and {skill.task_cov_.shape}")
         except (TypeError, KeyError, ValueError, IndexError) as exc:
             raise ModelFileError(f"{str(path)!r} is a corrupted Skill file: {exc}") from exc
         return skill
