@@ -336,3 +336,14 @@ def test_the_start_informs_every_phase_through_the_task_distribution():
     assert skill.task_mean_.shape == (sum(m.weight_mean_.size for m in skill.primitives_),)
     low, high = skill.generate(start=[0.0, 0.0, 0.42]), skill.generate(start=[0.0, 0.0, 0.58])
     assert high.trajectory[-1, 2] - low.trajectory[-1, 2] == pytest.approx(0.16, abs=0.03)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.floats(-0.2, 0.2), min_size=6, max_size=6), st.booleans())
+def test_any_start_and_goal_are_met_and_the_rollout_is_finite(fitted, offsets, sample):
+    demos, _, skill = fitted
+    start, goal = demos[0][0] + offsets[:3], demos[0][-1] + offsets[3:]
+    run = skill.generate(start=start, goal=goal, sample=sample, random_state=0)
+    assert np.all(np.isfinite(run.trajectory)) and np.all(np.isfinite(run.std))
+    np.testing.assert_allclose(run.trajectory[0], start, atol=1e-6)
+    np.testing.assert_allclose(run.trajectory[-1], goal, atol=1e-6)
