@@ -7,7 +7,7 @@ TORCH := torch==2.13.0
 SEGPROMP_DATA ?= $(abspath ../shared/data)
 export SEGPROMP_DATA
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench docs clean
 
 $(VENV)/.base: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,7 @@ $(VENV)/.base: pyproject.toml
 	touch $@
 
 $(VENV)/.test: $(VENV)/.base
-	$(PY) -m pip install -q -e ".[deep,plot,data,sim,ros,batch,test]"
+	$(PY) -m pip install -q -e ".[deep,plot,data,sim,ros,batch,docs,test]"
 	touch $@
 
 # The peers (claspy pulls numba, which caps numpy) get their own environment, so that the
@@ -37,6 +37,13 @@ test: $(VENV)/.test
 
 bench: $(BENCH_VENV)/.bench
 	$(BENCH_VENV)/bin/python benchmarks/run_all.py --out results/bench $(BENCH_ARGS)
+
+# The site, offline, warnings as errors: a broken reference or a bad docstring fails the build.
+# The gallery runs every example; DOCS_QUICK=1 skips running it.
+docs: $(VENV)/.test
+	rm -rf docs/_build docs/generated docs/auto_examples
+	SEGPROMP_DOCS_QUICK=$(DOCS_QUICK) $(PY) -m sphinx -W --keep-going -b html -q docs docs/_build/html
+	@echo "wrote docs/_build/html/index.html"
 
 clean:
 	rm -rf $(VENV) $(BENCH_VENV) results

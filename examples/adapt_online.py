@@ -1,4 +1,8 @@
-"""Adapt a ProMP while the movement runs: fold in each observed step, predict the rest, avoid an obstacle.
+"""
+Online adaptation
+=================
+
+Adapt a ProMP while the movement runs: fold in each observed step, predict the rest, avoid an obstacle.
 
 Run: ``.venv/bin/python examples/adapt_online.py``; writes ``results/examples/adapt_online.png``
 and ``results/examples/avoidance.png``.

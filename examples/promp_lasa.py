@@ -1,4 +1,8 @@
-"""Learn a ProMP from real handwriting demonstrations (LASA), condition it and plot it.
+"""
+A ProMP from LASA demonstrations
+================================
+
+Learn a ProMP from real handwriting demonstrations (LASA), condition it and plot it.
 
 Run: ``.venv/bin/python examples/promp_lasa.py`` (needs ``segpromp[data,plot]``); writes
 ``results/examples/promp_lasa.png``.

@@ -1,4 +1,8 @@
-"""Run a grating demonstration on a simulated KUKA iiwa, with an obstacle on its reach, and plan around it.
+"""
+A grating demonstration on a simulated arm
+==========================================
+
+Run a grating demonstration on a simulated KUKA iiwa, with an obstacle on its reach, and plan around it.
 
 Run: ``SEGPROMP_DATA=../shared/data .venv/bin/python examples/robot_execution.py`` (needs
 ``segpromp[sim]``); writes ``results/examples/execution.gif``.

@@ -1,4 +1,8 @@
-"""Segment an unlabeled recording, learn one ProMP per recurring state, rebuild the recording.
+"""
+Segmentation and a primitive library
+====================================
+
+Segment an unlabeled recording, learn one ProMP per recurring state, rebuild the recording.
 
 Run: ``.venv/bin/python examples/segment_and_learn.py``.
 """

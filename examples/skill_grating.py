@@ -1,4 +1,8 @@
-"""A skill from unlabeled demonstrations: segment the KUKA grating demos, learn the phases, run it from a new start.
+"""
+A skill from the grating demonstrations
+=======================================
+
+A skill from unlabeled demonstrations: segment the KUKA grating demos, learn the phases, run it from a new start.
 
 Run: ``SEGPROMP_DATA=../shared/data .venv/bin/python examples/skill_grating.py``; writes
 ``results/examples/skill_rollout.png``, ``results/examples/skill_phases.png`` and

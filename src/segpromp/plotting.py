@@ -126,7 +126,7 @@ def plot_paper_segmentation(
 ) -> Any:
     """The paper's Fig. 2 and the project's segmentation, one above the other.
 
-    Top: the paper's baseline, peaks of |y| coloured by their k-means cluster and the change
+    Top: the paper's baseline, peaks of ``|y|`` coloured by their k-means cluster and the change
     points derived from them. Bottom: the project's segmentation, states as coloured spans.
     Both show the true change points dashed.
     """

@@ -84,7 +84,7 @@ class RhythmicProMP(BaseEstimator):
         Dimensions ``D``.
     n_features_ : int
         Weights per dimension, ``n_trend + n_basis``.
-    weights_ : ndarray of shape (N, D * n_features_)
+    weights_ : ndarray of shape (N, D·F), F = ``n_features_``
         Each demonstration's weights, dimension-major.
     weight_mean_, weight_cov_ : ndarray
         The Gaussian weight distribution.
@@ -196,7 +196,7 @@ class RhythmicProMP(BaseEstimator):
 
         Returns
         -------
-        features, velocity_features : ndarray of shape (T, n_features_)
+        features, velocity_features : ndarray of shape (T, F), F = ``n_features_``
             ``y_d(τ) = features @ w_d`` and ``ẏ_d(τ) = velocity_features @ w_d``.
         """
         check_fitted(self, "weight_mean_")

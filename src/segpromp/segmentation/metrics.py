@@ -81,8 +81,8 @@ def f1_score(true_cps: Any, pred_cps: Any, n: int, margin: float = 0.01) -> floa
     """F1 of the change points with a tolerance of ``int(margin * n)`` samples (TSSB / TCPDBench).
 
     Index 0 is added to both sets; a prediction matches at most one true change point
-    within the tolerance (greedy, closest first), precision = matches / |pred ∪ {0}|,
-    recall = matches / |true ∪ {0}|, F1 = 2PR / (P + R).
+    within the tolerance (greedy, closest first), precision = ``matches / |pred ∪ {0}|``,
+    recall = ``matches / |true ∪ {0}|``, ``F1 = 2PR / (P + R)``.
 
     Parameters
     ----------
