@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import datetime
 import json
 import os
 import shutil
@@ -30,6 +31,8 @@ autosummary_generate = True
 autodoc_default_options = {"members": True, "inherited-members": False}
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
+numpydoc_validation_checks = {"GL08"}  # a documented public object without a docstring fails the build
+numpydoc_validation_exclude = {r"\._[^.]*$", r"\.__[^.]*__$"}  # private and special members
 intersphinx_mapping = {}  # no network at build time
 nitpicky = False
 suppress_warnings = ["config.cache"]  # sphinx_gallery_conf holds the image scraper, a function
@@ -94,14 +97,14 @@ def _benchmark_tables() -> str:
         if path.name == "summary.json":
             continue
         data = json.loads(path.read_text())
-        stamp = os.path.getmtime(path)
-        import datetime
-
-        when = datetime.datetime.fromtimestamp(stamp, datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        measured = data.pop("measured", None)
         title = f"{path.stem}"
-        lines += [title, "-" * len(title), "",
-                  f"From ``results/bench/{path.name}``, written {when} by ``python benchmarks/{path.stem.split('_synthetic')[0]}.py``"
-                  " (``make bench`` runs them all) on the machine the file was made on.", ""]
+        if measured:
+            origin = f"measured {measured['date']} on {measured['machine']} (Python {measured['python']}) by ``{measured['command']}``"
+        else:  # a file from before the benchmarks recorded where they ran
+            when = datetime.datetime.fromtimestamp(os.path.getmtime(path), datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+            origin = f"written {when} by ``benchmarks/{path.stem.split('_synthetic')[0]}.py`` (the file does not record the machine)"
+        lines += [title, "-" * len(title), "", f"From ``results/bench/{path.name}``, {origin}; ``make bench`` runs them all.", ""]
         rows = list(_flatten(data))
         lines += [".. list-table::", "   :header-rows: 1", "", "   * - figure", "     - value"]
         for key, value in rows[:200]:

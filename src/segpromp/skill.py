@@ -481,6 +481,7 @@ class Skill(BaseEstimator):
     # --------------------------------------------------------------- generation
     @property
     def n_phases_(self) -> int:
+        """The number of phases of the learned order (one primitive each)."""
         check_fitted(self, "primitives_")
         return len(self.primitives_)
 
