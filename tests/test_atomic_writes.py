@@ -103,3 +103,18 @@ def test_generate_that_fails_on_the_truth_file_leaves_nothing(tmp_path: Path) ->
     (tmp_path / "g.csv.truth.json").mkdir()  # the truth file cannot be written
     assert main(["generate", "--seed", "1", "--out", str(tmp_path / "g.csv")]) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["g.csv.truth.json"]
+
+
+def test_written_files_get_the_mode_of_a_plain_open_or_keep_the_replaced_ones(tmp_path: Path) -> None:
+    import os
+    import stat
+
+    from segpromp.io import write_text
+
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    new = write_text(tmp_path / "new.txt", "y")
+    assert stat.S_IMODE(new.stat().st_mode) == stat.S_IMODE(plain.stat().st_mode)
+    os.chmod(new, 0o640)
+    write_text(new, "z")
+    assert stat.S_IMODE(new.stat().st_mode) == 0o640 and new.read_text() == "z"
