@@ -16,6 +16,7 @@ import segpromp  # noqa: E402
 
 project = "segpromp"
 release = version = segpromp.__version__
+templates_path = ["_templates"]
 extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
@@ -34,15 +35,20 @@ numpydoc_class_members_toctree = False
 numpydoc_validation_checks = {"GL08"}  # a documented public object without a docstring fails the build
 numpydoc_validation_exclude = {r"\._[^.]*$", r"\.__[^.]*__$"}  # private and special members
 intersphinx_mapping = {}  # no network at build time
-nitpicky = False
+nitpicky = True  # a broken cross-reference fails the build
+autodoc_typehints = "none"  # the docstrings state the types (numpydoc)
+nitpick_ignore_regex = [(r"py:.*", r"(sklearn|numpy|scipy|torch|pathlib|matplotlib|dask|distributed)\..*")]  # no intersphinx offline
 suppress_warnings = ["config.cache"]  # sphinx_gallery_conf holds the image scraper, a function
 
 _SKLEARN_PLUMBING = {"get_params", "set_params", "get_metadata_routing"}
 
 
 def _skip_member(app, what, name, obj, skip, options):
-    """scikit-learn's estimator plumbing (get/set_params, set_*_request) is documented by scikit-learn."""
+    """scikit-learn's estimator plumbing (get/set_params, set_*_request) is documented by scikit-learn;
+    a module page leaves out what ``segpromp`` itself exports (it has its own page)."""
     if name in _SKLEARN_PLUMBING or (name.startswith("set_") and name.endswith("_request")):
+        return True
+    if what == "module" and name in segpromp.__all__:
         return True
     return skip
 

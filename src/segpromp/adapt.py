@@ -6,7 +6,7 @@ predicts the rest of the movement. Its weights may drift (a random walk shaped b
 prior), so that it follows disturbances no demonstration showed; it reports when the
 execution leaves the demonstrated distribution, re-plans the remainder around obstacles
 that appear during the movement, and can estimate how fast the movement runs.
-:func:`avoid_obstacles` moves the mean of a ProMP out of spherical obstacles with the
+:func:`~segpromp.avoid_obstacles` moves the mean of a ProMP out of spherical obstacles with the
 smallest Mahalanobis change of its weights.
 """
 
@@ -94,7 +94,7 @@ class OnlineAdapter:
     ``Σ νᵀ S⁻¹ ν`` (any departure; degrees of freedom: the values observed) and the squared
     norm of the summed whitened innovations over their count (a persistent shift, which it
     detects far sooner; one degree of freedom per dimension observed). Each update where
-    one fires appends ``(z, statistic)`` to :attr:`events_`. An update ``Δz`` after the
+    one fires appends ``(z, statistic)`` to ``events_``. An update ``Δz`` after the
     last one is tested at level ``alpha Δz / 2`` per statistic, so that by the union bound
     an execution that follows the demonstrations raises a false alarm with probability at
     most ``alpha`` over a whole movement, however often it is observed.
@@ -394,7 +394,7 @@ class OnlineAdapter:
         """Re-plan the rest of the movement around obstacles that appeared while it runs.
 
         From the current posterior, the position and velocity at ``z_now`` (default: the
-        phase of the last update) are held exactly, and :func:`avoid_obstacles` moves the
+        phase of the last update) are held exactly, and :func:`~segpromp.avoid_obstacles` moves the
         mean of the remainder, phases ``z_now..1``, out of the obstacles with the smallest
         Mahalanobis change; the observations folded in so far are kept, and later updates
         go on from the re-planned mean. Returns the re-planned posterior (also

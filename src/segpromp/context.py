@@ -2,7 +2,7 @@
 
 A :class:`ContextualProMP` learns, from demonstrations ``Y`` and their contexts ``c``
 (a goal position, an amplitude, an obstacle location, ...), how the ProMP weight
-distribution changes with the context, and :meth:`ContextualProMP.predict` returns an
+distribution changes with the context, and :meth:`~segpromp.ContextualProMP.predict` returns an
 ordinary :class:`~segpromp.promp.ProMP` for a new context. Every prediction therefore
 carries its full distribution over trajectories, ``τ = Φw + ε`` (paper eq. 4): mean,
 variance, covariance and samples, with or without the observation noise ``ε``.
@@ -334,7 +334,7 @@ class ContextualProMP(BaseEstimator):
         Returns
         -------
         ProMP
-            Same basis and observation noise as :attr:`promp_`, with the weight distribution
+            Same basis and observation noise as ``promp_``, with the weight distribution
             ``p(w | c)``; its ``mean``, ``var``, ``cov`` and ``sample`` (with ``noise=True`` for
             eq. 4's ``ε``) describe the predicted trajectories.
         """

@@ -64,7 +64,7 @@ class Recording:
     t : ndarray of shape (T,) or None
         Strictly increasing times (seconds for a bag), or None when the file has none.
     columns : list of str
-        One name per column (joint names, ``x, y, z, qx, qy, qz, qw``, ...); also :attr:`names`.
+        One name per column (joint names, ``x, y, z, qx, qy, qz, qw``, ...); also ``names``.
     gaps : list of (float, float)
         Intervals between consecutive samples longer than five median steps (bags).
     dropped : int

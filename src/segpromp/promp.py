@@ -567,8 +567,8 @@ class ProMP(BaseEstimator):
 def restore_fitted(model: ProMP, arrays: dict[str, np.ndarray]) -> None:
     """Set a ProMP's fitted attributes from saved arrays, refusing what ``fit`` could not have produced.
 
-    Raises ``ValueError`` (a :class:`ValidationError` or ``KeyError`` for a missing array)
-    naming what is wrong; the loaders turn it into a :class:`ModelFileError`.
+    Raises ``ValueError`` (a :class:`~segpromp.ValidationError` or ``KeyError`` for a missing array)
+    naming what is wrong; the loaders turn it into a :class:`~segpromp.ModelFileError`.
     """
     model._check_hyperparameters()
     basis = model._make_basis()

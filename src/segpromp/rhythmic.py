@@ -41,7 +41,7 @@ def _trend_residual(y: np.ndarray, n_trend: int) -> np.ndarray:
 def oscillation_share(y: Any) -> float:
     """The largest share, over dimensions, of a movement's variance that lies in one oscillation.
 
-    Each dimension of the movement ``(T, D)`` minus its trend (the fit by :data:`TREND_BASES`
+    Each dimension of the movement ``(T, D)`` minus its trend (the fit by ``TREND_BASES``
     Gaussian bases) is transformed to a periodogram; its share is the power within ±10 % (at
     least one bin) of its strongest frequency over the dimension's power about its mean. The
     result is the largest share of any dimension, so it does not depend on the units of the

@@ -9,7 +9,7 @@ arm's dynamics. Every step is checked: tracking error by forward kinematics, joi
 joint speeds, and the distance of *every* link to every obstacle (``getClosestPoints``).
 
 :func:`plan_around` adapts the task-space motion so the end effector clears the obstacles
-(:func:`~segpromp.adapt.avoid_obstacles` in 3-D), then checks the whole arm and, where a link
+(:func:`~segpromp.avoid_obstacles` in 3-D), then checks the whole arm and, where a link
 still touches, raises the end effector's clearance or moves the null-space posture away,
 until the execution is collision-free or :class:`~segpromp.exceptions.InfeasibleError` says
 where it is not. Needs ``segpromp[sim]`` (pybullet).
@@ -568,7 +568,7 @@ def plan_around(arm: SimulatedArm, source: Any, margin: float = 0.02, position_d
 
     The task-space primitive over the positions (``source``: a ProMP, a
     :class:`~segpromp.skill.SkillRollout` or a ``(T, D)`` trajectory, fitted then with one
-    demonstration's ProMP) is moved by :func:`~segpromp.adapt.avoid_obstacles`; the path
+    demonstration's ProMP) is moved by :func:`~segpromp.avoid_obstacles`; the path
     executed is the source's path plus the change of that primitive's mean, so what the
     obstacles do not touch stays exactly as asked. The arm follows it with its links kept
     ``margin`` from the obstacles by null-space motion (``execute(safety=margin)``). The execution is then checked: the end

@@ -121,7 +121,7 @@ class SkillRollout:
     trajectory : ndarray of shape (T, D)
         Positions (and unit quaternions in the quaternion columns).
     phases : ndarray of shape (T,)
-        The phase (index into :attr:`Skill.primitives_`) of every step.
+        The phase (index into ``Skill.primitives_``) of every step.
     std : ndarray of shape (T, D)
         Standard deviation of every value (first order through the exp map for quaternions);
         zero where the rollout was sampled.

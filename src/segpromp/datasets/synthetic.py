@@ -117,7 +117,7 @@ class TaskTruth:
     segments : list of (start, stop, state)
         Half-open segments covering ``[0, T)``.
     kinds : list of str
-        The kind of each state (one of :data:`STATE_KINDS`), indexed by state.
+        The kind of each state (one of ``STATE_KINDS``), indexed by state.
     periods : list of float
         Each state's period in steps (oscillations and circles; ``nan`` otherwise).
     """
@@ -152,7 +152,7 @@ def synthetic_task(
 ) -> tuple[np.ndarray, TaskTruth]:
     """A long multi-dimensional recording made of many phases of a few recurring states.
 
-    ``n_states`` states are dealt the kinds of :data:`STATE_KINDS` in a random order
+    ``n_states`` states are dealt the kinds of ``STATE_KINDS`` in a random order
     (cycling when there are more than four), each with parameters fixed for the state:
 
     * ``reach``: a minimum-jerk move to a new target, drawn per instance uniformly in

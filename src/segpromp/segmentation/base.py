@@ -153,7 +153,7 @@ class BaseSegmenter(BaseEstimator, metaclass=ABCMeta):
 
     ``fit(X)`` takes one recording (``(T,)`` or ``(T, D)``) or a list of recordings
     (or an ``(N, T, D)`` array) and returns ``self``. Subclasses implement
-    :meth:`_fit_labels`, which gets every recording at once (as ``(T_i, D)`` float64
+    ``_fit_labels``, which gets every recording at once (as ``(T_i, D)`` float64
     arrays) and returns one integer label array per recording, the same label meaning
     the same state in every recording. The base class then renames the states in order
     of first appearance and sets

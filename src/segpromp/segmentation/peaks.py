@@ -39,7 +39,7 @@ class PeakKMeansSegmenter(BaseSegmenter):
     nearest-peak rule: every step takes the cluster of the peak closest to it in time
     (the earlier one on a tie), so a change point lies midway between two consecutive
     peaks of different clusters. Steps of a recording without peaks all get one extra
-    state. For ``D > 1`` see :func:`peak_signal` for what "abs" becomes; k-means then
+    state. For ``D > 1`` see :func:`~segpromp.segmentation.peaks.peak_signal` for what "abs" becomes; k-means then
     clusters the ``D``-dimensional values ``y[peaks]``. With several recordings the
     peaks of all recordings are clustered together, so labels agree across recordings.
 

@@ -1,7 +1,7 @@
 """Spectral segmentation: the paper's eq. (2) on per-step feature vectors.
 
-:func:`spectral_state_labels` clusters any ``(T, F)`` per-step features into states
-(the deep segmenter reuses it on learned hidden states); :func:`refine_boundaries`
+:func:`~segpromp.segmentation.spectral.spectral_state_labels` clusters any ``(T, F)`` per-step features into states
+(the deep segmenter reuses it on learned hidden states); :func:`~segpromp.segmentation.spectral.refine_boundaries`
 moves change points to where they best split the raw signal; :class:`SpectralSegmenter`
 computes sliding-window features from the raw recording and puts the pieces together.
 """
@@ -293,7 +293,7 @@ def two_line_misfit(signal: Any, change_point: int, radius: int, lo: int = 0, hi
 
     The stretch ``[max(lo, c - 2 radius), min(hi, c + 2 radius))`` is split at the ``s``
     within ``radius`` of ``c`` where one least-squares line per channel on either side fits
-    best (as :func:`refine_boundaries` does); the misfit is their residual variance per
+    best (as :func:`~segpromp.segmentation.spectral.refine_boundaries` does); the misfit is their residual variance per
     value divided by the stretch's noise variance, estimated as half the variance of its
     first differences (exact for white noise on a slowly varying signal; a jump in the
     stretch adds to it, so the misfit of a stretch with a jump is below 1). At most about 1 where a
@@ -396,17 +396,17 @@ class SpectralSegmenter(BaseSegmenter):
 
        Every feature is in the units of the scaled channel (no per-feature whitening,
        which would blow up features that are pure noise).
-    3. :func:`spectral_state_labels` (eq. 2 affinity on a kNN graph, normalised
+    3. :func:`~segpromp.segmentation.spectral.spectral_state_labels` (eq. 2 affinity on a kNN graph, normalised
        Laplacian, eigengap, k-means).
     4. Runs shorter than ``min_duration`` (default ``2 w0``, about the width of the
        transition a jump leaves in the windowed features) merged into a neighbour
        (:func:`~segpromp.segmentation.base.merge_short_segments`).
     5. If ``refine``, every boundary moved by at most ``2 w0`` steps to where it best
-       splits the scaled raw signal (:func:`refine_boundaries`); slivers shorter than
+       splits the scaled raw signal (:func:`~segpromp.segmentation.spectral.refine_boundaries`); slivers shorter than
        ``min_duration`` that two boundaries drawn to one jump leave are merged, and the
        boundaries refined once more.
     6. Unless ``alpha`` is None, boundaries where splitting the raw signal is not
-       significant (:func:`prune_boundaries`, level ``alpha / T``) are dropped; the merged
+       significant (:func:`~segpromp.segmentation.spectral.prune_boundaries`, level ``alpha / T``) are dropped; the merged
        stretch takes the label of its longest part.
 
     Memory and time are ``O(T (F + k))`` apart from the landmark graph, which is at most
@@ -422,13 +422,13 @@ class SpectralSegmenter(BaseSegmenter):
     min_duration : int, optional
         Shortest segment kept, in steps; default ``w0``.
     sigma, n_neighbors : optional
-        Passed to :func:`spectral_state_labels` (median kNN distance, ``O(log m)``).
+        Passed to :func:`~segpromp.segmentation.spectral.spectral_state_labels` (median kNN distance, ``O(log m)``).
     max_states : int
         Largest number of states the eigengap may choose.
     refine : bool
         Refine the boundaries on the raw signal.
     alpha : float or None
-        Family-wise level of the boundary test of :func:`prune_boundaries`; None keeps
+        Family-wise level of the boundary test of :func:`~segpromp.segmentation.spectral.prune_boundaries`; None keeps
         every boundary.
     max_landmarks : int
         Most steps the affinity graph is built on (long recordings are subsampled).
@@ -440,7 +440,7 @@ class SpectralSegmenter(BaseSegmenter):
     features_ : ndarray of shape (T, F), or list of them
         The per-step features that were clustered.
     spectral_info_ : dict
-        What :func:`spectral_state_labels` returned besides the labels.
+        What :func:`~segpromp.segmentation.spectral.spectral_state_labels` returned besides the labels.
     scales_ : tuple of int
         The window lengths used.
     change_points_, labels_, segments_, n_recordings_, n_states_

@@ -117,7 +117,7 @@ class DeepSegmenter(BaseSegmenter):
     Attributes
     ----------
     labels_, change_points_, segments_, n_states_, n_recordings_
-        The common segmenter contract (see :class:`BaseSegmenter`).
+        The common segmenter contract (see :class:`~segpromp.segmentation.base.BaseSegmenter`).
     window_ : int
         Window length used.
     stride_ : int
