@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ._validation import check_dims
 from .exceptions import ValidationError
 
 __all__ = ["ORDERS", "QuaternionChart"]
@@ -113,11 +114,9 @@ def check_quaternion_dims(dims: Any, n_dims: int, order: str) -> list[int]:
     if order not in ORDERS:
         raise ValidationError(f"quaternion_order must be one of {ORDERS}, got {order!r}")
     try:
-        columns = [int(d) for d in dims]
-    except (TypeError, ValueError):
+        columns = check_dims(dims, n_dims, "quaternion_dims")
+    except TypeError:
         raise ValidationError(f"quaternion_dims must be 4 column indices, got {dims!r}") from None
-    if len(columns) != 4 or len(set(columns)) != 4 or any(d != float(e) for d, e in zip(columns, dims)):
+    if columns.size != 4:
         raise ValidationError(f"quaternion_dims must be 4 distinct column indices, got {dims!r}")
-    if min(columns) < 0 or max(columns) >= n_dims:
-        raise ValidationError(f"quaternion_dims must index the {n_dims} columns of the demonstrations (0..{n_dims - 1}), got {columns}")
-    return columns
+    return columns.tolist()

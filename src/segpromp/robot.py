@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ._optional import require
-from ._validation import check_finite_array, check_real, check_times
+from ._validation import check_dims, check_finite_array, check_real, check_times
 from .exceptions import InfeasibleError, ValidationError
 
 __all__ = ["ROBOTS", "Execution", "SimulatedArm", "plan_around"]
@@ -302,17 +302,38 @@ class SimulatedArm:
                 error = np.concatenate([error, rotvec])
             if np.linalg.norm(error[:3]) < 1e-6 and (orientation is None or np.linalg.norm(error[3:]) < 1e-5):
                 break
-            full = self._full(q, 0.0).tolist()
-            linear, angular = p.calculateJacobian(self.body, self.end_effector, [0.0, 0.0, 0.0], full, [0.0] * len(full), [0.0] * len(full),
-                                                  physicsClientId=self.client)
-            jacobian = np.array(linear)[:, self._ik_index]
-            if orientation is not None:
-                jacobian = np.vstack([jacobian, np.array(angular)[:, self._ik_index]])
+            jacobian = self._task_jacobian(q, orientation is not None)
             damping = 1e-4
             step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping * np.eye(jacobian.shape[0]), error)
             q = np.clip(q + step, self.lower, self.upper)
         self.set_joints(q)
         return q
+
+    def _jacobian(self, q: np.ndarray, link: int, point: Any = (0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+        """Linear and angular Jacobians ``(3, n_joints)`` of a point (in ``link``'s frame) over the arm joints."""
+        full = self._full(q, 0.0).tolist()
+        zeros = [0.0] * len(full)
+        linear, angular = self.p.calculateJacobian(self.body, link, list(point), full, zeros, zeros, physicsClientId=self.client)
+        return np.array(linear)[:, self._ik_index], np.array(angular)[:, self._ik_index]
+
+    def _task_jacobian(self, q: np.ndarray, orientation: bool) -> np.ndarray:
+        """The end effector's position Jacobian, with its angular one below when the orientation is tracked."""
+        linear, angular = self._jacobian(q, self.end_effector)
+        return np.vstack([linear, angular]) if orientation else linear
+
+    def _closest_contact(self, distance: float, links_only: bool = False) -> tuple[Any, np.ndarray, float] | None:
+        """The closest point pair between the arm and any obstacle within ``distance``: ``(point, center, radius)``, or None.
+
+        ``point`` is pybullet's ``getClosestPoints`` record (link index ``[3]``, the point on the
+        arm ``[5]``, the normal from the obstacle ``[7]``, the distance ``[8]``); ``links_only``
+        leaves out the base.
+        """
+        best = None
+        for body, center, radius in self._obstacles:
+            for point in self.p.getClosestPoints(self.body, body, distance=distance, physicsClientId=self.client):
+                if (point[3] >= 0 or not links_only) and (best is None or point[8] < best[0][8]):
+                    best = (point, center, radius)
+        return best
 
     def _full(self, values: np.ndarray, fill: float) -> np.ndarray:
         """Values of the arm joints spread over all movable joints (IK's ordering)."""
@@ -332,26 +353,15 @@ class SimulatedArm:
         p = self.p
         start = q.copy()
         for _ in range(steps):
-            best = None
-            for body, _, _ in self._obstacles:
-                for point in p.getClosestPoints(self.body, body, distance=safety, physicsClientId=self.client):
-                    if point[3] >= 0 and (best is None or point[8] < best[8]):
-                        best = point
-            if best is None or best[8] >= safety or best[3] >= self.joints[-1]:
+            contact = self._closest_contact(safety, links_only=True)
+            if contact is None or contact[0][8] >= safety or contact[0][3] >= self.joints[-1]:
                 break  # clear, or the tool itself: only moving the end effector moves it (plan_around does)
-            link = best[3]
+            best, link = contact[0], contact[0][3]
             state = p.getLinkState(self.body, link, computeForwardKinematics=True, physicsClientId=self.client)
             rotation = np.array(p.getMatrixFromQuaternion(state[5])).reshape(3, 3)
             local = rotation.T @ (np.array(best[5]) - np.array(state[4]))
-            full = self._full(q, 0.0).tolist()
-            zeros = [0.0] * len(full)
-            link_linear, _ = p.calculateJacobian(self.body, link, local.tolist(), full, zeros, zeros, physicsClientId=self.client)
-            gradient = np.array(best[7]) @ np.array(link_linear)[:, self._ik_index]
-            task_linear, task_angular = p.calculateJacobian(self.body, self.end_effector, [0.0, 0.0, 0.0], full, zeros, zeros,
-                                                            physicsClientId=self.client)
-            task = np.array(task_linear)[:, self._ik_index]
-            if orientation is not None:
-                task = np.vstack([task, np.array(task_angular)[:, self._ik_index]])
+            gradient = np.array(best[7]) @ self._jacobian(q, link, local)[0]
+            task = self._task_jacobian(q, orientation is not None)
             null = np.eye(len(q)) - np.linalg.pinv(task, rcond=1e-6) @ task
             direction = null @ gradient
             gain = float(gradient @ direction)
@@ -373,22 +383,16 @@ class SimulatedArm:
         closest contact, is returned.
         """
         self.set_joints(q)
-        best = None
-        for body, center, radius in self._obstacles:
-            for point in self.p.getClosestPoints(self.body, body, distance=10.0, physicsClientId=self.client):
-                if best is None or point[8] < best[0][8]:
-                    best = (point, center, radius)
-        point, center, radius = best
+        point, center, radius = self._closest_contact(10.0)
         return center - (np.array(point[5]) - self.forward()[0]), radius
 
     def clearance(self) -> tuple[float, str]:
         """Smallest distance of any link of the arm to any obstacle at the current posture, and that link."""
-        best, name = np.inf, ""
-        for body, _, r in self._obstacles:
-            for point in self.p.getClosestPoints(self.body, body, distance=10.0, physicsClientId=self.client):
-                if point[8] < best:
-                    best, name = float(point[8]), self.link_names[point[3]] if point[3] >= 0 else "base"
-        return best, name
+        contact = self._closest_contact(10.0)
+        if contact is None:
+            return np.inf, ""
+        point = contact[0]
+        return float(point[8]), self.link_names[point[3]] if point[3] >= 0 else "base"
 
     # -------------------------------------------------------------- execution
     def execute(
@@ -518,13 +522,14 @@ class SimulatedArm:
 
 
 def _dims(dims: Any, count: int, n_dims: int, name: str) -> list[int]:
+    """``count`` distinct column indices below ``n_dims`` (:func:`~segpromp._validation.check_dims`)."""
     try:
-        out = [int(d) for d in dims]
-    except (TypeError, ValueError):
+        columns = check_dims(dims, n_dims, name)
+    except TypeError:
         raise ValidationError(f"{name} must be {count} column indices, got {dims!r}") from None
-    if len(out) != count or len(set(out)) != count or min(out) < 0 or max(out) >= n_dims:
+    if columns.size != count:
         raise ValidationError(f"{name} must be {count} distinct column indices below {n_dims} (the trajectory's columns), got {dims!r}")
-    return out
+    return columns.tolist()
 
 
 def _as_promp(source: Any, position_dims: Any) -> tuple[Any, np.ndarray, np.ndarray | None]:
