@@ -95,6 +95,24 @@ def shrinkage_distribution(weights: np.ndarray, prior_var: np.ndarray, prior_str
     return mean, 0.5 * (cov + cov.T)
 
 
+def weight_prior(mean_sq: np.ndarray, signal_var: np.ndarray, n_features: int, prior_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The floor of each dimension's variances and the shrinkage prior's per-weight variances.
+
+    The floor, ``1e-12`` times the dimension's mean square, is relative to the data so that a
+    change of units changes nothing; the prior is ``prior_scale`` times the dimension's value
+    variance for each of its ``n_features`` weights (see :class:`ProMP`).
+    """
+    floor = np.maximum(1e-12 * mean_sq, np.finfo(float).tiny)
+    return floor, np.repeat(prior_scale * np.maximum(signal_var, floor), n_features)
+
+
+def check_prior(reg: Any, prior_strength: Any, prior_scale: Any) -> tuple[float, float, float]:
+    """``reg``, ``prior_strength`` and ``prior_scale`` checked (the scale must be positive when the prior counts)."""
+    reg = check_real(reg, "reg", minimum=0.0)
+    strength = check_real(prior_strength, "prior_strength", minimum=0.0)
+    return reg, strength, check_real(prior_scale, "prior_scale", minimum=0.0, strict=strength > 0)
+
+
 def _check_size(n_basis: int, n_dims: int, n_steps: int) -> None:
     """Refuse more bases than the longest demonstration has steps, or a weight covariance too large to hold."""
     if n_basis > n_steps:
@@ -192,9 +210,7 @@ class ProMP(BaseEstimator):
 
     def _check_hyperparameters(self) -> tuple[float, float]:
         """Check ``reg``, ``prior_strength`` and ``prior_scale``; returns the prior's strength and scale."""
-        check_real(self.reg, "reg", minimum=0.0)
-        prior_strength = check_real(self.prior_strength, "prior_strength", minimum=0.0)
-        prior_scale = check_real(self.prior_scale, "prior_scale", minimum=0.0, strict=prior_strength > 0)
+        _, prior_strength, prior_scale = check_prior(self.reg, self.prior_strength, self.prior_scale)
         return prior_strength, prior_scale
 
     def _ridge(self, gram: np.ndarray) -> np.ndarray:
@@ -301,12 +317,10 @@ class ProMP(BaseEstimator):
             total_sq = sum(np.einsum("td,td->d", traj, traj) for traj in demos.trajectories)
         mean_sq = total_sq / n_values
         signal_var = np.maximum(mean_sq - (total / n_values) ** 2, 0.0)
-        # relative to the data's own scale, so that a change of units changes nothing
-        floor = np.maximum(1e-12 * mean_sq, np.finfo(float).tiny)
+        floor, prior = weight_prior(mean_sq, signal_var, n_basis, prior_scale)
         noise_var = np.maximum(rss / max(n_values - n_demos * n_basis, 1), floor)
 
         flat = weights.reshape(n_demos, n_dims * n_basis)
-        prior = np.repeat(prior_scale * np.maximum(signal_var, floor), n_basis)
         weight_mean, weight_cov = shrinkage_distribution(flat, prior, prior_strength)
 
         self.basis_ = basis

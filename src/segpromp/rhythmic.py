@@ -19,10 +19,10 @@ import numpy as np
 from scipy import linalg, signal
 from sklearn.base import BaseEstimator
 
-from ._validation import check_demonstrations, check_finite_array, check_fitted, check_int, check_real, check_times, phase_grid, split_times
+from ._validation import check_demonstrations, check_finite_array, check_fitted, check_int, check_times, phase_grid, split_times
 from .basis import GaussianBasis, VonMisesBasis
 from .exceptions import ValidationError
-from .promp import shrinkage_distribution
+from .promp import check_prior, shrinkage_distribution, weight_prior
 
 __all__ = ["RhythmicProMP", "oscillation_share", "TREND_BASES"]
 
@@ -126,9 +126,7 @@ class RhythmicProMP(BaseEstimator):
         self
         """
         trend, periodic = self._bases()
-        reg = check_real(self.reg, "reg", minimum=0.0)
-        prior_strength = check_real(self.prior_strength, "prior_strength", minimum=0.0)
-        prior_scale = check_real(self.prior_scale, "prior_scale", minimum=0.0, strict=prior_strength > 0)
+        reg, prior_strength, prior_scale = check_prior(self.reg, self.prior_strength, self.prior_scale)
         demos = check_demonstrations(Y, t)
         n_features = trend.n_basis + periodic.n_basis
         shortest = min(y.shape[0] for y in demos.trajectories)
@@ -161,8 +159,7 @@ class RhythmicProMP(BaseEstimator):
             rss += np.sum((y - phi @ w) ** 2, axis=0)
             n_values += y.shape[0]
         values = np.concatenate(demos.trajectories)
-        floor = np.maximum(1e-12 * np.mean(values**2, axis=0), np.finfo(float).tiny)
-        prior = np.repeat(prior_scale * np.maximum(values.var(axis=0), floor), n_features)
+        floor, prior = weight_prior(np.mean(values**2, axis=0), values.var(axis=0), n_features, prior_scale)
         self.weight_mean_, self.weight_cov_ = shrinkage_distribution(weights, prior, prior_strength)
         self.weights_ = weights
         self.noise_var_ = np.maximum(rss / max(n_values - demos.n_demos * n_features, 1), floor)

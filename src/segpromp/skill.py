@@ -41,7 +41,7 @@ from .context import ContextualProMP
 from .exceptions import ModelFileError, ValidationError
 from .library import bic_n_basis
 from .orientation import ORDERS, QuaternionChart, check_quaternion_dims
-from .promp import ProMP, _psd_sqrt, restore_fitted, shrinkage_distribution
+from .promp import ProMP, _psd_sqrt, restore_fitted, shrinkage_distribution, weight_prior
 from .rhythmic import TREND_BASES, RhythmicProMP, oscillation_share
 from .segmentation.base import BaseSegmenter, labels_to_segments, merge_short_segments
 
@@ -236,8 +236,8 @@ def _task_distribution(primitives: list[Any], instances: list[list[tuple[int, in
 
     One execution's phases are correlated (a demonstration that starts high often ends high):
     the joint distribution lets a start or a goal inform every phase. It is the same conjugate
-    shrinkage estimate as each primitive's (prior: 1 % of each phase's value variance per
-    weight, one pseudo-demonstration); None with fewer than 2 complete demonstrations.
+    shrinkage estimate as each primitive's, with each phase's own prior
+    (:func:`~segpromp.promp.weight_prior`); None with fewer than 2 complete demonstrations.
     """
     index = [{demo: k for k, (demo, _, _) in enumerate(members)} for members in instances]
     complete = [d for d in range(n_demos) if all(d in idx for idx in index)]
@@ -247,9 +247,9 @@ def _task_distribution(primitives: list[Any], instances: list[list[tuple[int, in
     for model, idx, members in zip(primitives, index, instances):
         weights.append(model.weights_[[idx[d] for d in complete]])
         values = np.concatenate([tangent[d][a:b] for d, a, b in members])
-        floor = np.maximum(1e-12 * np.mean(values**2, axis=0), np.finfo(float).tiny)
-        prior.append(np.repeat(0.01 * np.maximum(values.var(axis=0), floor), model.weights_.shape[1] // values.shape[1]))
-    return shrinkage_distribution(np.hstack(weights), np.concatenate(prior), 1.0)
+        n_features = model.weights_.shape[1] // values.shape[1]
+        prior.append(weight_prior(np.mean(values**2, axis=0), values.var(axis=0), n_features, model.prior_scale)[1])
+    return shrinkage_distribution(np.hstack(weights), np.concatenate(prior), primitives[0].prior_strength)
 
 
 class _Piece:
