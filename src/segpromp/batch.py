@@ -31,7 +31,7 @@ from ._progress import progress
 from .exceptions import ValidationError
 from .io import atomic_path, is_bag, write_text
 
-__all__ = ["expand_inputs", "segment_file", "learn_folder", "skill_folder", "run_batch", "TASKS"]
+__all__ = ["expand_inputs", "segment_file", "learn_folder", "learn_skill", "skill_folder", "run_batch", "TASKS"]
 
 MANIFEST = "manifest.jsonl"
 _SUFFIXES = (".csv", ".npz", ".npy", ".bag", ".mcap")
@@ -138,21 +138,32 @@ def learn_folder(path: str, settings: dict[str, Any]) -> Any:
     return ProMP(n_basis=settings.get("n_basis", 20)).fit(demos, t=times)
 
 
-def skill_folder(path: str, settings: dict[str, Any]) -> Any:
-    """Learn one :class:`~segpromp.skill.Skill` from the demonstrations in a folder.
+def learn_skill(demos: list[Any], times: Any, settings: dict[str, Any], contexts: Any = None) -> Any:
+    """Fit a :class:`~segpromp.skill.Skill`: what ``segpromp skill learn`` and a batch skill task do.
 
-    ``settings``: ``method`` (``"deep"`` or ``"spectral"``), ``seed``, ``quaternion_dims``,
-    ``topic``, ``fields``. What ``segpromp skill learn FILES...`` does; returns the fitted skill.
+    ``settings``: ``method`` (``"deep"``, the default, or ``"spectral"``), ``seed``,
+    ``quaternion_dims``, ``quaternion_order``.
     """
     from .skill import Skill
 
-    demos, times = _folder_demonstrations(path, settings, "skill")
+    seed = settings.get("seed", 0)
     segmenter = None
     if settings.get("method", "deep") == "spectral":
         from .segmentation import SpectralSegmenter
 
-        segmenter = SpectralSegmenter(random_state=settings.get("seed", 0))
-    return Skill(segmenter=segmenter, quaternion_dims=settings.get("quaternion_dims"), random_state=settings.get("seed", 0)).fit(demos, t=times)
+        segmenter = SpectralSegmenter(random_state=seed)
+    skill = Skill(segmenter=segmenter, quaternion_dims=settings.get("quaternion_dims"),
+                  quaternion_order=settings.get("quaternion_order", "xyzw"), random_state=seed)
+    return skill.fit(demos, t=times, contexts=contexts)
+
+
+def skill_folder(path: str, settings: dict[str, Any]) -> Any:
+    """Learn one :class:`~segpromp.skill.Skill` from the demonstrations in a folder (:func:`learn_skill`).
+
+    ``settings``: those of :func:`learn_skill`, and ``topic``, ``fields``; returns the fitted skill.
+    """
+    demos, times = _folder_demonstrations(path, settings, "skill")
+    return learn_skill(demos, times, settings)
 
 
 TASKS = {"segment": segment_file, "learn": learn_folder, "skill": skill_folder}

@@ -240,8 +240,8 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 
 
 def _cmd_skill_learn(args: argparse.Namespace) -> int:
+    from .batch import learn_skill
     from .io import read_demonstrations, read_table
-    from .skill import Skill
 
     demos, times = read_demonstrations(args.files, args.topic, args.fields)
     contexts = None
@@ -249,13 +249,8 @@ def _cmd_skill_learn(args: argparse.Namespace) -> int:
         _, contexts = read_table(args.contexts)
         if contexts.shape[0] != len(demos):
             raise UsageError(f"segpromp skill learn: --contexts has {contexts.shape[0]} row(s) for {len(demos)} demonstration file(s)")
-    segmenter = None
-    if args.method == "spectral":
-        from .segmentation import SpectralSegmenter
-
-        segmenter = SpectralSegmenter(random_state=args.seed)
-    skill = Skill(segmenter=segmenter, quaternion_dims=args.quaternion_dims, quaternion_order=args.quaternion_order,
-                  random_state=args.seed).fit(demos, t=times, contexts=contexts)
+    settings = {"method": args.method, "seed": args.seed, "quaternion_dims": args.quaternion_dims, "quaternion_order": args.quaternion_order}
+    skill = learn_skill(demos, times, settings, contexts)
     skill.save(args.out)
     print(skill.phase_order_)
     for phase, (kind, share, duration) in enumerate(zip(skill.kinds_, skill.rhythmic_shares_, skill.durations_)):
