@@ -19,7 +19,7 @@ $(VENV)/.test: $(VENV)/.base
 	$(PY) -m pip install -q -e ".[deep,plot,data,sim,ros,batch,docs,test]"
 	touch $@
 
-# The peers (claspy pulls numba, which caps numpy) get their own environment, so that the
+# The peers (claspy pins numba < 0.62, which caps numpy) get their own environment, so that the
 # test environment stays the one CI builds.
 BENCH_VENV ?= .venv-bench
 BENCH_ARGS ?=

@@ -439,3 +439,38 @@ def test_avoid_obstacles_windows_limit_an_obstacle_to_its_phases():
     assert np.all(distance[(z >= 0.3) & (z <= 0.7)] >= radius - 1e-9)
     with pytest.raises(sp.ValidationError, match="windows"):
         sp.avoid_obstacles(promp, center, radius, z=z, windows=[(0.0, 0.2), (0.3, 0.4)])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_bank_update_is_the_textbook_kalman_update(seed: int) -> None:
+    """fold_bank against Σ = C + aΣ_w, P = ΣΨᵀ, S = ΨP + R, μ += PS⁻¹ν, C -= PS⁻¹Pᵀ with a dense Ψ."""
+    from segpromp._kalman import fold_bank
+
+    rng = np.random.RandomState(seed)
+    n_dims, n_basis, n_members = 3, 5, 3
+    n = n_dims * n_basis
+    prior = np.cov(rng.normal(size=(n, 4 * n))) + 0.1 * np.eye(n)
+    cov = np.stack([prior - 0.05 * np.eye(n) * m for m in range(n_members)])
+    mean = rng.normal(size=(n_members, n))
+    drift = np.array([0.0, 0.3, 2.0])
+    phi = np.repeat(rng.uniform(0.1, 1.0, size=(1, n_basis)), n_members, axis=0)
+    dims = np.sort(rng.choice(n_dims, size=rng.randint(1, n_dims + 1), replace=False)).astype(np.int64)
+    y, noise = rng.normal(size=dims.size), rng.uniform(0.01, 0.1, size=dims.size)
+    psi = np.zeros((dims.size, n))
+    for row, dim in enumerate(dims):
+        psi[row, dim * n_basis : (dim + 1) * n_basis] = phi[0]
+    expected_mean, expected_cov, expected_loglik = [], [], []
+    for m in range(n_members):
+        sigma = cov[m] + drift[m] * prior
+        P = sigma @ psi.T
+        S = psi @ P + np.diag(noise)
+        innovation = y - psi @ mean[m]
+        expected_mean.append(mean[m] + P @ np.linalg.solve(S, innovation))
+        expected_cov.append(cov[m] - P @ np.linalg.solve(S, P.T))
+        expected_loglik.append(-0.5 * (innovation @ np.linalg.solve(S, innovation) + np.linalg.slogdet(2 * np.pi * S)[1]))
+    loglik, nis, rank, whitened = fold_bank(cov, mean, prior, drift, phi, y, dims, noise, np.ones(n_members))
+    np.testing.assert_allclose(mean, expected_mean, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(cov, expected_cov, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(loglik, expected_loglik, rtol=1e-9)
+    np.testing.assert_allclose(nis, (whitened**2).sum(axis=1), rtol=1e-12)
+    assert (rank == dims.size).all()

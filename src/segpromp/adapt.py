@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
+from ._kalman import fold_bank
 from ._validation import check_dims, check_fitted, check_finite_array, check_int, check_phase, check_real, phase_grid
 from .exceptions import InfeasibleError, ValidationError
 from .promp import ProMP
@@ -34,27 +35,9 @@ def _check_fitted_promp(promp: Any, name: str = "promp") -> None:
 
 # The detector tests the innovations of this much of the movement at a time.
 _WINDOW = 0.02
-# The drift rates among which drift="auto" chooses: none, then a wander of 1, 3 and 10 prior
-# standard deviations over a whole movement.
-_AUTO_RATES = (0.0, 1.0, 10.0, 100.0)
-
-
-def _pseudo_inverse(S: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``S⁺`` for a batch of symmetric PSD innovation covariances ``S`` ``(M, d, d)`` (lower triangles read).
-
-    Directions in which ``S`` vanishes (below ``1e-6 scale``, ``scale`` a bound on the prior
-    predictive variance: a standard deviation under 1e-3 of the prior's) are values the
-    distribution already pins (``obs_var = 0`` observed twice): they carry no information
-    beyond round-off and are dropped, so repeated exact observations never divide by it and
-    the covariance stays positive semi-definite. Returns ``S⁺``, ``log pdet S`` and the rank,
-    per batch member.
-    """
-    eigval, eigvec = np.linalg.eigh(S)
-    kept = eigval > (1e-6 * scale)[:, None]
-    inverted = np.divide(1.0, eigval, out=np.zeros_like(eigval), where=kept)
-    logdet = np.log(eigval, out=np.zeros_like(eigval), where=kept).sum(axis=1)
-    root = np.matmul(eigvec * np.sqrt(inverted)[:, None, :], np.swapaxes(eigvec, 1, 2))  # S^(-1/2), symmetric
-    return np.matmul(eigvec * inverted[:, None, :], np.swapaxes(eigvec, 1, 2)), logdet, kept.sum(axis=1), root
+# The drift rates between which drift="auto" chooses: none, and a wander of one prior standard
+# deviation over the detector's window.
+_AUTO_RATES = (0.0, 1.0 / _WINDOW)
 
 
 class OnlineAdapter:
@@ -62,30 +45,36 @@ class OnlineAdapter:
 
     Each :meth:`update` conditions the weight distribution ``N(μ, Σ)`` on one observed step
     ``y = Ψ w + v``, ``v ~ N(0, R)``, where ``Ψ`` picks the observed dimensions of ``Φ(z)``
-    (paper eq. 4). In Kalman form, with ``P = Σ Ψᵀ``, ``S = Ψ P + R`` and ``L = P S⁻¹``::
+    (paper eq. 4). In Kalman form, with ``P = Σ Ψᵀ``, ``S = Ψ P + R`` and ``L = P S⁺``::
 
-        μ ← μ + L (y - Ψ μ),    Σ ← Σ - L Pᵀ - (P - L S) Lᵀ
+        μ ← μ + L (y - Ψ μ),    Σ ← Σ - G Gᵀ,  G = P (S⁺)^(1/2)
 
-    The covariance update is Joseph's form ``(I - LΨ) Σ (I - LΨ)ᵀ + L R Lᵀ`` written with
-    rank-``d`` products (``d`` observed dimensions, cost ``O((D·K)² d)``, no refit): it is
-    insensitive to round-off in ``L``, and with a pseudo-inverse of ``S`` that drops the
-    directions an exact observation (``obs_var = 0``) already pinned, the covariance stays
-    symmetric positive semi-definite over any number of updates. Without drift, ``k``
-    updates equal one batch :meth:`ProMP.condition` on the same points with variance
-    ``obs_var``. The ProMP given is never modified.
+    ``Σ - G Gᵀ = Σ - P S⁺ Pᵀ`` is Joseph's form ``(I - LΨ) Σ (I - LΨ)ᵀ + L R Lᵀ`` at this
+    gain, written as one symmetric rank-``d`` product (``d`` observed dimensions, cost
+    ``O((D·K)² d)``, no refit); with a pseudo-inverse of ``S`` that drops the directions an
+    exact observation (``obs_var = 0``) already pinned, the covariance stays symmetric
+    positive semi-definite over any number of updates. Without drift, ``k`` updates equal
+    one batch :meth:`ProMP.condition` on the same points with variance ``obs_var``. The
+    ProMP given is never modified. The arithmetic is compiled (numba, on the first update of
+    a process; the compiled code is cached on disk).
 
     **Drift** (``drift``). Exact conditioning can only move the movement inside the span of
     the demonstrations. With drift the weights follow a random walk between updates,
     ``w ← w + η``, ``η ~ N(0, q Δz Σ_w)`` (``Δz`` the phase since the last update, ``Σ_w``
     the prior's weight covariance, so the walk stays in directions the demonstrations
     vary in): over a whole movement the weights may wander by ``√q`` prior standard
-    deviations, and old observations are gradually forgotten. ``drift="auto"`` estimates
-    ``q`` online by covariance matching (adaptive Kalman filtering, Mehra 1972): ``q`` is
-    the least-squares solution, over the innovations of the last ``2 %`` of the movement
-    (exponentially weighted), of ``‖y - Ψμ‖² = tr S⁰ + q Δz tr(Ψ Σ_w Ψᵀ)``, where ``S⁰``
-    is the innovation covariance without the new drift, clipped at 0. An execution that
-    follows the demonstrations keeps ``q`` near 0; one that departs from them raises it
-    until the innovations are explained.
+    deviations, and old observations are gradually forgotten. ``drift="auto"`` chooses
+    ``q`` by predictive likelihood between two filters run side by side: one without
+    drift (the demonstrated distribution, which the detector below also reads) and one
+    drifting at ``q = 1 / 0.02 = 50``, a wander of one prior standard deviation over the
+    detector's window (the last 2 % of the movement), so that the filter forgets on the
+    time scale on which the detector decides. Each filter's predictive log-likelihoods
+    ``log N(y; Ψμ, S)`` sum to the log-probability it gave the observations so far
+    (Dawid's prequential score); :attr:`promp` and ``drift_`` are those of the filter with
+    the higher sum. An execution that follows the demonstrations keeps the exact filter,
+    and the adapter is then exact conditioning; one that departs from them switches to
+    the drifting filter once it has predicted the observations better. Two filters are
+    what a control loop can afford (the latency target is 100 µs at ``D = 7, K = 20``).
 
     **Disturbance detector.** Under the demonstrated distribution (the filter without
     drift) the whitened innovations ``S^(-1/2) ν`` of successive updates are independent
@@ -202,6 +191,7 @@ class OnlineAdapter:
         # sums over the detector's window: NIS and its dof, whitened innovations and their counts
         self._energy, self._energy_dof, self._shift, self._count = 0.0, 0, np.zeros(n_dims), np.zeros(n_dims)
         self._all_observed = np.ones(n_dims)
+        self._every_dim = np.arange(n_dims, dtype=np.int64)
         self._tested_z = 0.0
         self._thresholds: dict[tuple[int, float], float] = {}
         self.events_: list[tuple[float, float]] = []
@@ -221,7 +211,7 @@ class OnlineAdapter:
             self._bank_drift = np.zeros(grid.size)
             self._select(int(np.argmin(np.abs(np.log(grid)))))
         else:
-            # one filter per drift rate; "auto" selects among them by predictive likelihood
+            # one filter per drift rate; "auto" selects between them by predictive likelihood
             self._rates = np.array(_AUTO_RATES if self._auto else [self.drift_])
             self._loglik = np.zeros(self._rates.size)
             self._bank_mean = np.repeat(self._mean[None], self._rates.size, axis=0)
@@ -232,49 +222,35 @@ class OnlineAdapter:
 
     # ------------------------------------------------------------------ hot path
     def _basis_rows(self, phases: np.ndarray) -> np.ndarray:
-        u = (phases[:, None] - self._centers[None]) * self._inv_width
-        rows = -0.5 * u * u
+        """``φ(z)`` of the prior's basis at each phase, ``(len(phases), K)`` (the basis itself, without its checks)."""
+        u = np.subtract.outer(phases, self._centers)
+        u *= u
+        u *= -0.5 * self._inv_width**2
         if self._normalized:
-            rows -= rows.max(axis=1, keepdims=True)
-        np.exp(rows, out=rows)
+            u -= u.max(axis=1, keepdims=True)
+        np.exp(u, out=u)
         if self._normalized:
-            rows /= rows.sum(axis=1, keepdims=True)
-        return rows
+            u /= u.sum(axis=1, keepdims=True)
+        return u
 
     def _fold_bank(self, phi: np.ndarray, y: np.ndarray, sel: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One Joseph-form update of every bank member ``(M,)`` at its basis row ``phi`` ``(M, K)``.
+        """One update of every bank member ``(M,)`` at its basis row ``phi`` (``(M, K)``, or ``(1, K)`` shared).
 
         Returns the predictive log-likelihoods, the normalised innovations squared and the
-        ranks of the innovation covariances, per member.
+        ranks of the innovation covariances, per member (see :func:`segpromp._kalman.fold_bank`).
         """
-        n_dims, n_basis = self._D, self._K
-        n_members, n_weights = self._bank_mean.shape
-        dims = slice(None) if sel is None else sel
-        cross = np.matmul(self._bank_cov.reshape(n_members, n_weights * n_dims, n_basis), phi[:, :, None])
-        cross = cross.reshape(n_members, n_weights, n_dims)[:, :, dims]  # C Ψᵀ, (M, D·K, d)
-        if self._bank_drift[-1] > 0:  # Σ = C + a Σ_w: the drift's part of P = Σ Ψᵀ
-            drift_cross = (self._prior_cov.reshape(n_weights * n_dims, n_basis) @ phi[0]).reshape(n_weights, n_dims)[:, dims]
-            cross = cross + self._bank_drift[:, None, None] * drift_cross
-        d = cross.shape[2]
-        blocks = cross.reshape(n_members, n_dims, n_basis, d)[:, dims]
-        S = np.einsum("ak,ajkl->ajl", phi, blocks)
-        S.reshape(n_members, -1)[:, :: d + 1] += self._R[dims]
-        innovation = y - np.einsum("ajk,ak->aj", self._bank_mean.reshape(n_members, n_dims, n_basis)[:, dims], phi)
+        n_members = self._bank_mean.shape[0]
+        if phi.shape[0] != n_members:
+            phi = np.repeat(phi, n_members, axis=0)
+        dims = self._every_dim if sel is None else sel.astype(np.int64)
         # a bound on the prior predictive variance at these phases: the scale below which S vanishes
         scale = self._prior_spread * (phi * phi).sum(axis=1) + self._R.max()
-        inverse, logdet, rank, root = _pseudo_inverse(S, scale)
-        self._whitened = np.einsum("ajl,al->aj", root, innovation)
-        gain = np.matmul(cross, inverse)  # L = P S⁺, (M, D·K, d)
-        weighted = np.einsum("ajl,al->aj", inverse, innovation)
-        nis = np.einsum("aj,aj->a", innovation, weighted)
-        self._bank_mean += np.einsum("aij,aj->ai", cross, weighted)
-        # Joseph's form: Σ - L Pᵀ - P Lᵀ + L S Lᵀ = Σ - L Uᵀ - U Lᵀ with U = P - L S / 2, one rank-2d product
-        half = cross - 0.5 * np.matmul(gain, S)
-        right = np.ascontiguousarray(np.swapaxes(np.concatenate([half, gain], axis=2), 1, 2))
-        self._bank_cov -= np.matmul(np.concatenate([gain, half], axis=2), right)
+        loglik, nis, rank, self._whitened = fold_bank(
+            self._bank_cov, self._bank_mean, self._prior_cov, self._bank_drift, phi, y, dims, self._R[dims], scale
+        )
         self.n_updates_ += 1
         self._posterior = None
-        return -0.5 * (nis + logdet + rank * np.log(2.0 * np.pi)), nis, rank
+        return loglik, nis, rank
 
     def _drift(self, z: float) -> None:
         """Add each bank member's random walk since the last update, ``q Δz Σ_w``.
@@ -306,9 +282,10 @@ class OnlineAdapter:
             self._energy_dof -= old_dof
             self._shift -= old_shift
             self._count -= old_count
-        seen = self._count > 0.5
-        # Σ νᵀS⁻¹ν: any departure; ‖Σ S^(-1/2) ν‖² / m: a persistent shift
-        tests = ((self._energy, self._energy_dof), (float(np.sum(self._shift[seen] ** 2 / self._count[seen])), int(seen.sum())))
+        # Σ νᵀS⁻¹ν: any departure; ‖Σ S^(-1/2) ν‖² / m: a persistent shift (the counts are whole
+        # numbers, and a dimension not seen in the window has a zero sum)
+        shift = float(self._shift @ (self._shift / np.maximum(self._count, 1.0)))
+        tests = ((self._energy, self._energy_dof), (shift, int(np.count_nonzero(self._count))))
         level = round(math.log10(0.5 * self._alpha * max(z - self._tested_z, 1e-6)), 2)  # union bound: alpha
         self._tested_z = z
         for statistic, dofs in tests:
@@ -359,7 +336,7 @@ class OnlineAdapter:
         if not 0.0 <= z <= 1.0:
             raise ValidationError(f"z must be a phase in [0, 1], got {z!r}")
         self._drift(z)
-        loglik, nis, rank = self._fold_bank(np.repeat(self._basis_rows(np.array([z])), self._rates.size, axis=0), y, sel)
+        loglik, nis, rank = self._fold_bank(self._basis_rows(np.array([z])), y, sel)
         self._loglik += loglik
         best = int(np.argmax(self._loglik))
         self.drift_ = float(self._rates[best])
