@@ -105,16 +105,3 @@ def test_bad_input() -> None:
         segment_states([np.zeros((5, 2))], [np.zeros(5, dtype=int)], tau=0.5)
     with pytest.raises(ValidationError, match="one row per window"):
         segment_states([np.zeros((5, 2))], [np.zeros(4, dtype=int)], tau=1.0)
-
-
-def test_windows_that_reach_past_the_ends_take_their_neighbours_state() -> None:
-    # the first and last three windows look like another state, as padded windows can
-    rng = np.random.RandomState(0)
-    x = np.concatenate([rng.normal(3.0, 0.1, (3, 2)), rng.normal(0.0, 0.1, (60, 2)), rng.normal(3.0, 0.1, (3, 2))])
-    labels = np.r_[np.ones(3, int), np.zeros(60, int), np.ones(3, int)]
-    scored, _ = segment_states([x], [labels], tau=1.0, min_length=2)
-    assert np.array_equal(scored[0], labels)
-    unscored, _ = segment_states([x], [labels], tau=1.0, min_length=2, margin=3)
-    assert np.all(unscored[0] == 0)
-    with pytest.raises(ValidationError, match="margin"):
-        segment_states([x], [labels], tau=1.0, margin=-1)

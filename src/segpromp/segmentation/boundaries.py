@@ -134,13 +134,7 @@ def minimum_description_path(costs: Any, penalty: float, min_length: int) -> np.
 
 
 def segment_states(
-    features: list[np.ndarray],
-    labels: list[np.ndarray],
-    tau: float,
-    penalty: float = 1.0,
-    min_length: int = 1,
-    max_iter: int = 20,
-    margin: int = 0,
+    features: list[np.ndarray], labels: list[np.ndarray], tau: float, penalty: float = 1.0, min_length: int = 1, max_iter: int = 20
 ) -> tuple[list[np.ndarray], float]:
     """The criterion of this module: the state paths of minimum description length.
 
@@ -162,10 +156,6 @@ def segment_states(
         Shortest run, in windows.
     max_iter : int
         Most re-estimations of the means.
-    margin : int
-        Windows at each end of a recording that reach past it: their features describe the
-        padding as much as the motion, so they cost the same in every state and take the
-        state of their neighbours (a recording of at most ``2 margin`` windows is scored whole).
 
     Returns
     -------
@@ -175,26 +165,15 @@ def segment_states(
     """
     tau = check_real(tau, "tau", minimum=1.0)
     penalty = check_real(penalty, "penalty", minimum=0.0)
-    margin = check_int(margin, "margin", minimum=0)
     if len(features) != len(labels) or any(len(f) != len(lab) for f, lab in zip(features, labels)):
         raise ValidationError("features and labels must have one row per window of each recording")
     n_states = int(max(np.max(lab) for lab in labels)) + 1
     beta = penalty * change_point_penalty(sum(len(f) for f in features), tau, n_states)
     paths = [np.asarray(lab, dtype=np.intp) for lab in labels]
     for _ in range(max_iter):
-        costs = [_unscored_ends(c, margin) for c in state_costs(features, paths, tau)]
+        costs = state_costs(features, paths, tau)
         new = [minimum_description_path(c, beta, min_length) for c in costs]
         if all(np.array_equal(a, b) for a, b in zip(new, paths)):
             break
         paths = new
     return paths, beta
-
-
-def _unscored_ends(costs: np.ndarray, margin: int) -> np.ndarray:
-    """``costs`` with the first and last ``margin`` windows at 0 for every allowed state."""
-    if margin == 0 or costs.shape[0] <= 2 * margin:
-        return costs
-    out = costs.copy()
-    for ends in (slice(0, margin), slice(-margin, None)):
-        out[ends] = np.where(np.isfinite(out[ends]), 0.0, np.inf)
-    return out

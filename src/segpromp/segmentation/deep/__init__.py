@@ -19,8 +19,6 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    state switches are change points: the state path of minimum description length, with
    every phase at least ``min_duration`` long (default one window). Each state is a Gaussian
    over the clustered features; a change point costs ``β = log(n / τ) + log(K − 1)`` nats.
-   Windows within half a window of either end read padded samples and are not scored: they
-   take their neighbours' state.
 
 Every length comes from the signal (its period), none from the recording's length. Memory is
 ``O(T·k)``: no ``T x T`` matrix is built anywhere.
@@ -285,10 +283,8 @@ class DeepSegmenter(BaseSegmenter):
         # closer than that share samples, and 2 w / s rows are worth one independent row
         self.autocorrelation_time_ = float(2 * self._horizon())
         min_windows = max(1, math.ceil(self.min_duration_ / self.stride_))
-        # windows centred within half a window of an end read past it (padded samples)
-        margin = math.ceil(self.window_ / (2 * self.stride_))
         paths, self.penalty_ = segment_states(
-            [f for f, _ in states], [lab for _, lab in states], self.autocorrelation_time_, p["penalty"], min_windows, margin=margin
+            [f for f, _ in states], [lab for _, lab in states], self.autocorrelation_time_, p["penalty"], min_windows
         )
         # each step takes the state of its nearest window centre
         return [path[np.minimum((np.arange(n) + self.stride_ // 2) // self.stride_, path.size - 1)] for path, n in zip(paths, sizes)]
