@@ -34,19 +34,23 @@ def _min_jerk(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
     return a + (b - a) * (10 * s**3 - 15 * s**4 + 6 * s**5)
 
 
-def task_demos(n_demos: int = 6, seed: int = 0, quaternions: bool = False, contexts: bool = False):
-    """Reach → grate (an oscillation along x, in a random phase) → retreat, with labels 0, 1, 2."""
+def task_demos(n_demos: int = 6, seed: int = 0, quaternions: bool = False, contexts: bool = False, amplitude: float = 0.03,
+               spread: float = 0.1):
+    """Reach → grate (an oscillation along x of ``amplitude``, in a random phase, where x varies by ±``spread``) → retreat.
+
+    Labels 0, 1, 2 for the three phases.
+    """
     rng = np.random.RandomState(seed)
     demos, labels, ctx = [], [], []
     for _ in range(n_demos):
-        c = rng.uniform(-0.1, 0.1)
+        c = rng.uniform(-spread, spread)
         start = np.array([0.0, 0.0, 0.5]) + rng.normal(0, 0.01, 3)
         work = np.array([0.4 + c, 0.1, 0.1]) + rng.normal(0, 0.005, 3)
         reach = _min_jerk(start, work, 120 + rng.randint(-10, 10))
         n_grate, period = 400 + rng.randint(-30, 30), 40.0 * rng.uniform(0.95, 1.05)
         tau = np.arange(n_grate)
         envelope = np.minimum(1.0, tau / 20.0) * np.minimum(1.0, (n_grate - 1 - tau) / 20.0)
-        grate = work + np.outer(0.03 * envelope * np.sin(2 * np.pi * tau / period + rng.uniform(0, 2 * np.pi)), [1.0, 0.3, 0.0])
+        grate = work + np.outer(amplitude * envelope * np.sin(2 * np.pi * tau / period + rng.uniform(0, 2 * np.pi)), [1.0, 0.3, 0.0])
         grate[:, 2] -= np.linspace(0.0, 0.02, n_grate)
         retreat = _min_jerk(grate[-1], np.array([0.0, 0.2, 0.4]), 90 + rng.randint(-10, 10))
         y = np.vstack([reach, grate, retreat]) + rng.normal(0, 1e-4, (len(reach) + n_grate + len(retreat), 3))
@@ -68,7 +72,7 @@ def amplitude(xyz: np.ndarray) -> float:
 @pytest.fixture(scope="module")
 def fitted():
     demos, labels = task_demos()
-    return demos, labels, sp.Skill(segmenter=GivenLabels(labels), random_state=0).fit(demos)
+    return demos, labels, sp.Skill(segmenter=GivenLabels(labels), structure="phases", random_state=0).fit(demos)
 
 
 # ----------------------------------------------------------------------------- bases
@@ -127,7 +131,7 @@ def test_fit_learns_phase_graph_kinds_and_durations(fitted):
 def test_a_state_at_two_places_of_the_task_gets_two_primitives():
     demos, labels = task_demos()
     labels = [np.where(lab == 2, 0, lab) for lab in labels]  # approach and retreat share a state
-    skill = sp.Skill(segmenter=GivenLabels(labels)).fit(demos)
+    skill = sp.Skill(segmenter=GivenLabels(labels), structure="phases").fit(demos)
     assert skill.phase_order_.order == (0, 1, 0)
     assert skill.n_phases_ == 3
 
@@ -262,7 +266,8 @@ def test_corrupted_skill_file_is_refused(tmp_path, fitted):
 @pytest.mark.parametrize(
     "params, match",
     [({"quaternion_dims": (0, 1, 2)}, "quaternion_dims"), ({"quaternion_dims": (0, 1, 2, 9)}, "quaternion_dims"),
-     ({"quaternion_order": "zyxw"}, "quaternion_order"), ({"rhythmic_share": 2.0}, "rhythmic_share"), ({"segmenter": "deep"}, "segmenter")],
+     ({"quaternion_order": "zyxw"}, "quaternion_order"), ({"rhythmic_share": 2.0}, "rhythmic_share"), ({"segmenter": "deep"}, "segmenter"),
+     ({"structure": "both"}, "structure")],
 )
 def test_bad_parameters_are_refused(params, match):
     demos, labels = task_demos(n_demos=2)
@@ -286,7 +291,7 @@ def test_bad_generate_arguments_are_refused(fitted):
 def test_default_segmenter_finds_the_task(fitted):
     pytest.importorskip("torch")
     demos, labels = task_demos()
-    skill = sp.Skill(random_state=0).fit(demos)
+    skill = sp.Skill(structure="phases", random_state=0).fit(demos)
     assert "rhythmic" in skill.kinds_
     run = skill.generate(start=demos[0][0])
     np.testing.assert_allclose(run.trajectory[0], demos[0][0], atol=1e-6)
@@ -332,7 +337,7 @@ def test_the_start_informs_every_phase_through_the_task_distribution():
         y = np.vstack([_min_jerk(start, work, 100), _min_jerk(work, end, 100)]) + rng.normal(0, 1e-4, (200, 3))
         demos.append(y)
         labels.append(np.repeat([0, 1], 100))
-    skill = sp.Skill(segmenter=GivenLabels(labels)).fit(demos)
+    skill = sp.Skill(segmenter=GivenLabels(labels), structure="phases").fit(demos)
     assert skill.task_mean_.shape == (sum(m.weight_mean_.size for m in skill.primitives_),)
     low, high = skill.generate(start=[0.0, 0.0, 0.42]), skill.generate(start=[0.0, 0.0, 0.58])
     assert high.trajectory[-1, 2] - low.trajectory[-1, 2] == pytest.approx(0.16, abs=0.03)
@@ -347,3 +352,62 @@ def test_any_start_and_goal_are_met_and_the_rollout_is_finite(fitted, offsets, s
     assert np.all(np.isfinite(run.trajectory)) and np.all(np.isfinite(run.std))
     np.testing.assert_allclose(run.trajectory[0], start, atol=1e-6)
     np.testing.assert_allclose(run.trajectory[-1], goal, atol=1e-6)
+
+
+# ------------------------------------------------------------------------- structure
+def test_auto_structure_keeps_phases_that_predict_better():
+    """A large oscillation in a random phase: one primitive over the whole task averages it away."""
+    demos, labels = task_demos(amplitude=0.2, spread=0.0)
+    skill = sp.Skill(segmenter=GivenLabels(labels), random_state=0).fit(demos)
+    errors = skill.structure_errors_
+    assert set(errors) == {"phases", "whole"} and errors["phases"] < errors["whole"]
+    assert skill.structure_ == "phases" and skill.n_phases_ == 3
+
+
+def test_auto_structure_drops_segments_the_demonstrations_do_not_share():
+    """One smooth reach cut at 20 % of the way in half the demonstrations and at 80 % in the others."""
+    rng = np.random.RandomState(3)
+    demos, labels = [], []
+    for i in range(8):
+        n = 200 + rng.randint(-20, 20)
+        demos.append(_min_jerk(np.zeros(2), np.array([1.0, 0.5]) + rng.normal(0, 0.02, 2), n) + rng.normal(0, 1e-3, (n, 2)))
+        cut = int(n * (0.2 if i % 2 else 0.8))
+        labels.append(np.repeat([0, 1], [cut, n - cut]))
+    skill = sp.Skill(segmenter=GivenLabels(labels), random_state=0).fit(demos)
+    assert skill.structure_ == "whole" and skill.n_phases_ == 1, skill.structure_errors_
+    assert skill.phase_order_.order == (0,) and skill.instances_[0] == [(d, 0, len(y)) for d, y in enumerate(demos)]
+    run = skill.generate(start=demos[0][0])
+    np.testing.assert_allclose(run.trajectory[0], demos[0][0], atol=1e-6)
+    forced = sp.Skill(segmenter=GivenLabels(labels), structure="phases", random_state=0).fit(demos)
+    assert forced.structure_ == "phases" and forced.n_phases_ == 2 and forced.structure_errors_ is None
+
+
+def test_structure_survives_save_and_load(tmp_path):
+    demos, labels = task_demos()
+    skill = sp.Skill(segmenter=GivenLabels(labels), structure="whole").fit(demos)
+    loaded = sp.Skill.load(skill.save(tmp_path / "whole.npz"))
+    assert loaded.structure_ == "whole" and loaded.n_phases_ == 1
+    np.testing.assert_array_equal(loaded.generate().trajectory, skill.generate().trajectory)
+
+
+def test_dtw_error_is_the_dynamic_programme_and_ignores_timing():
+    from segpromp._dtw import dtw_error
+
+    rng = np.random.RandomState(0)
+    a, b = rng.normal(size=(7, 2)), rng.normal(size=(5, 2))
+    # brute force: every monotone path from (0, 0) to (6, 4), the one of least squared cost
+    best = None
+    def walk(i, j, path):
+        nonlocal best
+        path = path + [(i, j)]
+        if (i, j) == (6, 4):
+            cost = sum(((a[p] - b[q]) ** 2).sum() for p, q in path)
+            if best is None or cost < best[0]:
+                best = (cost, np.mean([np.linalg.norm(a[p] - b[q]) for p, q in path]))
+            return
+        for di, dj in ((1, 1), (1, 0), (0, 1)):
+            if i + di <= 6 and j + dj <= 4:
+                walk(i + di, j + dj, path)
+    walk(0, 0, [])
+    assert dtw_error(a, b) == pytest.approx(best[1], rel=1e-12)
+    assert dtw_error(a, np.repeat(a, 3, axis=0)) == 0.0  # the same motion, three times slower

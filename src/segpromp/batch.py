@@ -142,7 +142,7 @@ def learn_skill(demos: list[Any], times: Any, settings: dict[str, Any], contexts
     """Fit a :class:`~segpromp.skill.Skill`: what ``segpromp skill learn`` and a batch skill task do.
 
     ``settings``: ``method`` (``"deep"``, the default, or ``"spectral"``), ``seed``,
-    ``quaternion_dims``, ``quaternion_order``.
+    ``quaternion_dims``, ``quaternion_order``, ``structure`` (default ``"auto"``).
     """
     from .skill import Skill
 
@@ -153,7 +153,8 @@ def learn_skill(demos: list[Any], times: Any, settings: dict[str, Any], contexts
 
         segmenter = SpectralSegmenter(random_state=seed)
     skill = Skill(segmenter=segmenter, quaternion_dims=settings.get("quaternion_dims"),
-                  quaternion_order=settings.get("quaternion_order", "xyzw"), random_state=seed)
+                  quaternion_order=settings.get("quaternion_order", "xyzw"), structure=settings.get("structure", "auto"),
+                  random_state=seed)
     return skill.fit(demos, t=times, contexts=contexts)
 
 

@@ -249,10 +249,14 @@ def _cmd_skill_learn(args: argparse.Namespace) -> int:
         _, contexts = read_table(args.contexts)
         if contexts.shape[0] != len(demos):
             raise UsageError(f"segpromp skill learn: --contexts has {contexts.shape[0]} row(s) for {len(demos)} demonstration file(s)")
-    settings = {"method": args.method, "seed": args.seed, "quaternion_dims": args.quaternion_dims, "quaternion_order": args.quaternion_order}
+    settings = {"method": args.method, "seed": args.seed, "quaternion_dims": args.quaternion_dims, "quaternion_order": args.quaternion_order,
+                "structure": args.structure}
     skill = learn_skill(demos, times, settings, contexts)
     skill.save(args.out)
     print(skill.phase_order_)
+    errors = skill.structure_errors_
+    measured = f" (leave-one-out DTW error: {', '.join(f'{k} {v:.3g}' for k, v in errors.items())})" if errors else ""
+    print(f"structure: {skill.structure_}{measured}")
     for phase, (kind, share, duration) in enumerate(zip(skill.kinds_, skill.rhythmic_shares_, skill.durations_)):
         print(f"phase {phase}: {kind} (oscillation share {share:.2f}), {len(duration.steps)} instance(s), "
               f"typical duration {duration.typical:.4g}")
@@ -425,6 +429,8 @@ def build_parser() -> argparse.ArgumentParser:
     skill_learn.add_argument("--quaternion-order", choices=["xyzw", "wxyz"], default="xyzw")
     skill_learn.add_argument("--contexts", type=Path, default=None, help="CSV with a header and one row of context values per file")
     skill_learn.add_argument("--method", choices=["deep", "spectral"], default="deep", help="segmenter (default deep)")
+    skill_learn.add_argument("--structure", choices=["auto", "phases", "whole"], default="auto",
+                             help="one primitive per phase, one over each whole demonstration, or (auto) whichever predicts left-out demonstrations better")
     skill_learn.add_argument("--seed", type=int, default=0)
     skill_learn.add_argument("--out", type=Path, required=True, help="skill file (.npz)")
     _add_bag_options(skill_learn)

@@ -17,6 +17,7 @@ state) moves differently at each, so each place gets its own primitive.
 
 from __future__ import annotations
 
+import copy
 from collections import Counter
 from dataclasses import dataclass
 from numbers import Integral
@@ -27,6 +28,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, clone
 
 from . import io
+from ._dtw import dtw_error
 from ._validation import (
     check_finite_array,
     check_fitted,
@@ -46,6 +48,9 @@ from .rhythmic import TREND_BASES, RhythmicProMP, oscillation_share
 from .segmentation.base import BaseSegmenter, labels_to_segments, merge_short_segments
 
 __all__ = ["Duration", "PhaseGraph", "Skill", "SkillRollout"]
+
+#: what Skill(structure=...) accepts
+STRUCTURES = ("auto", "phases", "whole")
 
 
 @dataclass(frozen=True)
@@ -329,11 +334,26 @@ class Skill(BaseEstimator):
         some coordinate's variance lies in one oscillation
         (:func:`~segpromp.rhythmic.oscillation_share`). The default, one half, reads "most of
         the motion is the oscillation". The share of each phase is kept in ``rhythmic_shares_``.
+    structure : {"auto", "phases", "whole"}
+        ``"phases"``: one primitive per phase of the learned order; ``"whole"``: one
+        primitive over each whole demonstration (the segmentation is not used);
+        ``"auto"``: the one that predicts the demonstrations better, left out one at a
+        time: each structure is learned without a demonstration, run from its start and
+        compared with it (see ``structure_errors_``). Segments that are not consistent
+        across the demonstrations make a chained skill generalise worse than one
+        primitive; this is where that shows.
     random_state : None, int or RandomState
         Seed of the default segmenter and of the context models.
 
     Attributes
     ----------
+    structure_ : str
+        ``"phases"`` or ``"whole"``: the structure in use.
+    structure_errors_ : dict or None
+        With ``structure="auto"`` and at least two phases and three demonstrations: the
+        mean leave-one-out DTW error of each structure (the rollout from the left-out
+        demonstration's start against it, both resampled to 400 points, positions and
+        rotation vector each in units of their spread over the demonstrations).
     segmenter_ : segmenter
         The fitted segmenter.
     labels_ : list of ndarray
@@ -367,6 +387,7 @@ class Skill(BaseEstimator):
         quaternion_dims: Any = None,
         quaternion_order: str = "xyzw",
         rhythmic_share: float = 0.5,
+        structure: str = "auto",
         random_state: Any = None,
     ) -> None:
         self.segmenter = segmenter
@@ -375,6 +396,7 @@ class Skill(BaseEstimator):
         self.quaternion_dims = quaternion_dims
         self.quaternion_order = quaternion_order
         self.rhythmic_share = rhythmic_share
+        self.structure = structure
         self.random_state = random_state
 
     # ------------------------------------------------------------------ fitting
@@ -383,6 +405,8 @@ class Skill(BaseEstimator):
         if self.n_basis is not None:
             check_int(self.n_basis, "n_basis", minimum=1)
         check_real(self.rhythmic_share, "rhythmic_share", minimum=0.0, maximum=1.0)
+        if self.structure not in STRUCTURES:
+            raise ValidationError(f"structure must be one of {STRUCTURES}, got {self.structure!r}")
         if self.quaternion_order not in ORDERS:
             raise ValidationError(f"quaternion_order must be one of {ORDERS}, got {self.quaternion_order!r}")
         if self.quaternion_dims is not None:
@@ -441,9 +465,37 @@ class Skill(BaseEstimator):
             for phase, start, stop in _phase_spans(demo_runs, _align(seq, order)):
                 instances[phase].append((demo, start, stop))
 
+        whole = ((0,), [[(d, 0, r.shape[0]) for d, r in enumerate(tangent)]])
+        candidates = {"phases": (order, instances), "whole": whole}
+        structure = self.structure
+        self.structure_errors_ = None
+        if structure == "auto":
+            if len(order) > 1 and len(recordings) >= 3:
+                self.chart_, self.n_dims_ = chart, n_dims
+                self.dt_ = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
+                errors = {name: self._held_out_errors(members, tangent, times, ctx, recordings) for name, (_, members) in candidates.items()}
+                self.structure_errors_ = {name: float(np.mean(e)) for name, e in errors.items()}
+                structure = min(self.structure_errors_, key=self.structure_errors_.get)
+            else:
+                structure = "phases"
+        order, instances = candidates[structure]
+        self._build(instances, tangent, times, ctx, len(recordings))
+        self.structure_ = structure
+        self.segmenter_ = segmenter
+        self.labels_ = labels
+        self.phase_order_ = _phase_graph(sequences if structure == "phases" else [(0,)] * len(recordings), order)
+        self.instances_ = instances
+        self.chart_ = chart
+        self.n_dims_ = n_dims
+        self.dt_ = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
+        return self
+
+    def _build(self, instances: list[list[tuple[int, int, int]]], tangent: list[np.ndarray], times: list[np.ndarray],
+               ctx: np.ndarray | None, n_demos: int) -> None:
+        """Fit each phase's primitive, duration and context model, and the task distribution, from its instances."""
         rng = check_random_state(self.random_state)
         self.primitives_, self.kinds_, self.rhythmic_shares_, self.durations_, self.context_models_ = [], [], [], [], []
-        for members in instances:
+        for phase, members in enumerate(instances):
             pieces = [tangent[d][a:b] for d, a, b in members]
             piece_times = [times[d][a:b] for d, a, b in members]
             model, kind, share = self._fit_phase(pieces, piece_times)
@@ -455,19 +507,49 @@ class Skill(BaseEstimator):
             )
             if ctx is not None:
                 if len(members) < 2:
-                    raise ValidationError(f"contexts need every phase in at least 2 demonstrations; phase of state {order[len(self.durations_) - 1]} has {len(members)}")
+                    raise ValidationError(f"contexts need every phase in at least 2 demonstrations; phase {phase} has {len(members)}")
                 self.context_models_.append(ContextualProMP(random_state=rng)._fit_from(model, ctx[[d for d, _, _ in members]], 0, rng))
         if ctx is None:
             self.context_models_ = None
-        self.task_mean_, self.task_cov_ = _task_distribution(self.primitives_, instances, tangent, len(recordings))
-        self.segmenter_ = segmenter
-        self.labels_ = labels
-        self.phase_order_ = _phase_graph(sequences, order)
-        self.instances_ = instances
-        self.chart_ = chart
-        self.n_dims_ = n_dims
-        self.dt_ = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
-        return self
+        self.task_mean_, self.task_cov_ = _task_distribution(self.primitives_, instances, tangent, n_demos)
+
+    def _held_out_errors(self, instances: list[list[tuple[int, int, int]]], tangent: list[np.ndarray], times: list[np.ndarray],
+                        ctx: np.ndarray | None, recordings: list[np.ndarray]) -> np.ndarray:
+        """For every demonstration, the error of a rollout from its start, learned without it.
+
+        The error is the DTW error (:func:`segpromp._dtw.dtw_error`: the mean distance
+        between the points the warping path matches) between the rollout and the held-out
+        demonstration, each resampled to 400 points over its duration, the positions in
+        units of their spread over all demonstrations and the rotation vector in units of
+        its own. DTW compares shapes whatever their
+        timing: an oscillation out of phase with the demonstration's is not penalised as if
+        it were twice as wrong as no oscillation. A fold in which a phase keeps fewer than two
+        instances counts as an infinite error.
+        """
+        # one scale for the positions (coordinates in one unit: a per-coordinate scale would
+        # make a nearly still coordinate's small offsets weigh as much as the motion) and one
+        # for the rotation vector, so that metres and radians are comparable
+        values = np.concatenate(tangent)
+        rotation = values.shape[1] - 3 if self.chart_ else values.shape[1]
+        spread = np.empty(values.shape[1])
+        for block in (slice(0, rotation), slice(rotation, None)):
+            if values[:, block].size:
+                spread[block] = np.sqrt(np.mean(values[:, block].var(axis=0))) or 1.0
+        grid = np.linspace(0.0, 1.0, 400)
+        errors = []
+        for held, demo in enumerate(tangent):
+            subset = [[m for m in members if m[0] != held] for members in instances]
+            if min(len(members) for members in subset) < 2:
+                errors.append(np.inf)
+                continue
+            model = copy.copy(self)
+            model._build(subset, tangent, times, ctx, len(tangent))
+            rollout = model.generate(start=recordings[held][0], context=None if ctx is None else ctx[held]).trajectory
+            generated = self.chart_.to_tangent(rollout) if self.chart_ else rollout
+            resampled = [np.column_stack([np.interp(grid, np.linspace(0, 1, len(y)), y[:, j]) for j in range(y.shape[1])]) / spread
+                         for y in (generated, demo)]
+            errors.append(dtw_error(*resampled))
+        return np.array(errors)
 
     def _fit_phase(self, pieces: list[np.ndarray], piece_times: list[np.ndarray]) -> tuple[Any, str, float]:
         share = float(np.median([oscillation_share(p) for p in pieces]))
@@ -692,7 +774,8 @@ class Skill(BaseEstimator):
         """Write the skill to an ``.npz`` model file (no pickle; JSON header with the format version).
 
         Everything :meth:`generate` needs is stored; the segmenter is not (the skill does not
-        segment again), so the loaded skill's ``segmenter_`` and ``labels_`` are absent.
+        segment again), so the loaded skill's ``segmenter_`` and ``labels_`` are absent, and
+        its ``structure_errors_`` is None.
         """
         check_fitted(self, "primitives_")
         params = {name: value for name, value in self.get_params(deep=False).items() if name != "segmenter"}
@@ -711,6 +794,7 @@ class Skill(BaseEstimator):
             "dt": np.array(self.dt_),
             "kinds": np.array([kind == "rhythmic" for kind in self.kinds_]),
             "rhythmic_shares": np.array(self.rhythmic_shares_),
+            "whole": np.array(self.structure_ == "whole"),
         }
         if self.chart_:
             arrays["quaternion_mean"] = self.chart_.mean_quat
@@ -752,6 +836,8 @@ class Skill(BaseEstimator):
                 raise ValueError(f"kinds must have one entry per phase ({len(order)}), got {rhythmic.shape}")
             skill.kinds_ = ["rhythmic" if r else "stroke" for r in rhythmic]
             skill.rhythmic_shares_ = [float(s) for s in arrays["rhythmic_shares"]]
+            skill.structure_ = "whole" if bool(arrays["whole"]) else "phases"
+            skill.structure_errors_ = None
             skill.chart_ = None
             if "quaternion_mean" in arrays:
                 skill.chart_ = QuaternionChart(skill.quaternion_dims, skill.quaternion_order, check_finite_array(arrays["quaternion_mean"], "quaternion_mean", ndim=1))

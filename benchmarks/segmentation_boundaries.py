@@ -1,0 +1,203 @@
+"""Issue 14 experiments: other boundary stages on DeepSegmenter's own features, every suite.
+
+DeepSegmenter (``random_state=0``) is fitted once per recording of the five suites of
+``segmentation.py``; its stage-4 input (the clustered window features and the window states)
+is kept, and each variant below replaces only what turns them into change points:
+
+* ``current``: the minimum-description-length state path (the library's);
+* ``penalty_x3``: the same with three times the change-point code length;
+* ``free_means_chi2``: a change in the mean of the features, whitened by their lag-one-window
+  differences, each segment its own mean, penalty the χ² false-alarm level ``½ χ²_F(α / n_eff)``
+  (α = 0.01), solved exactly (ruptures ``KernelCPD(kernel="linear")``);
+* ``occupancy``: regimes as distributions over the window states (Krichevsky–Trofimov code of
+  each segment's state counts over ``τ = h / 2`` windows, ``log(n / τ)`` per change point);
+* ``states_4``: four states instead of the relative eigengap, then the current path;
+* ``edges_unscored``: the current path with the windows within half a window of either end
+  costing the same in every state;
+* ``suss_window``: DeepSegmenter refitted with the window chosen by SuSS (claspy) instead of
+  the red-noise period, then the current path.
+
+Prints one JSON document and a Markdown table (covering, found/true change points per suite).
+Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--out FILE.json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.special import gammaln
+from scipy.stats import chi2
+
+import segpromp as sp
+from segmentation import SUITES, load_suite
+from segpromp.segmentation import boundaries
+from segpromp.segmentation.metrics import covering
+from segpromp.segmentation.spectral import spectral_state_labels
+
+VARIANTS = ("current", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window")
+
+
+class _Recording(sp.DeepSegmenter):
+    """DeepSegmenter that keeps its boundary stage's input."""
+
+    def _boundaries(self, states, sizes, p):  # type: ignore[no-untyped-def]
+        self.stage4_ = [f for f, _ in states], [lab for _, lab in states]
+        return super()._boundaries(states, sizes, p)
+
+
+def _fit(args: tuple[np.ndarray, int | None]) -> dict[str, Any]:
+    x, window = args
+    seg = _Recording(window=window, random_state=0, verbose=False).fit(x)
+    features, labels = seg.stage4_
+    return {"features": features[0], "labels": labels[0], "window": seg.window_, "stride": seg.stride_, "horizon": seg._horizon()}
+
+
+def _suss(x: np.ndarray) -> int:
+    from claspy.window_size import suss
+
+    z = (x - x.mean(axis=0)) / np.where(x.std(axis=0) > 0, x.std(axis=0), 1.0)
+    window = int(np.median([suss(z[:, j].copy()) for j in range(z.shape[1]) if np.ptp(z[:, j]) > 0]))
+    return max(8, min(window, x.shape[0] // 2))
+
+
+def _steps(path: np.ndarray, n: int, stride: int) -> np.ndarray:
+    labels = path[np.minimum((np.arange(n) + stride // 2) // stride, path.size - 1)]
+    return np.flatnonzero(labels[1:] != labels[:-1]) + 1
+
+
+def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, unscored: int = 0) -> np.ndarray:
+    m = max(1, math.ceil(f["window"] / f["stride"]))
+    tau = 2.0 * f["horizon"]
+    if not unscored:
+        return boundaries.segment_states([f["features"]], [labels], tau, penalty, m)[0][0]
+    original = boundaries.state_costs
+
+    def costs(*args: Any) -> list[np.ndarray]:
+        out = []
+        for c in original(*args):
+            c = c.copy()
+            if c.shape[0] > 2 * unscored:
+                for ends in (slice(0, unscored), slice(-unscored, None)):
+                    c[ends] = np.where(np.isfinite(c[ends]), 0.0, np.inf)
+            out.append(c)
+        return out
+
+    boundaries.state_costs = costs
+    try:
+        return boundaries.segment_states([f["features"]], [labels], tau, penalty, m)[0][0]
+    finally:
+        boundaries.state_costs = original
+
+
+def _free_means(f: dict[str, Any], alpha: float = 0.01) -> np.ndarray:
+    import ruptures as rpt
+    from sklearn.covariance import LedoitWolf
+
+    x, h = f["features"].astype(np.float64), f["horizon"]
+    n, dims = x.shape
+    diff = (x[h:] - x[:-h]) / math.sqrt(2.0)
+    cov = LedoitWolf().fit(diff).covariance_
+    white = np.linalg.solve(np.linalg.cholesky(cov + 1e-9 * np.trace(cov) / dims * np.eye(dims)), x.T).T
+    tau = 2.0 * h
+    penalty = 0.5 * chi2.isf(alpha / max(2.0, n / tau), dims)
+    bkps = rpt.KernelCPD(kernel="linear", min_size=max(2, h)).fit(white / math.sqrt(2 * tau)).predict(pen=penalty)
+    path = np.zeros(n, dtype=np.intp)
+    for b in bkps[:-1]:
+        path[b:] += 1
+    return path
+
+
+def _occupancy(f: dict[str, Any]) -> np.ndarray:
+    z = np.asarray(f["labels"])
+    n, k = z.size, int(z.max()) + 1
+    tau = 0.5 * f["horizon"]
+    m = max(1, math.ceil(f["window"] / f["stride"]))
+    counts = np.concatenate([np.zeros((1, k)), np.cumsum(np.eye(k)[z], axis=0)])
+    candidates = np.concatenate([[0], np.flatnonzero(z[1:] != z[:-1]) + 1, [n]])
+    beta = math.log(max(2.0, n / tau))
+
+    def code(c: np.ndarray) -> np.ndarray:  # Krichevsky–Trofimov code length of counts c (..., K)
+        return gammaln(c.sum(-1) + k / 2) - gammaln(k / 2) - (gammaln(c + 0.5) - gammaln(0.5)).sum(-1)
+
+    best = np.full(candidates.size, np.inf)
+    best[0] = -beta
+    previous = np.zeros(candidates.size, dtype=np.intp)
+    for j in range(1, candidates.size):
+        end, starts = candidates[j], np.arange(j)
+        ok = (end - candidates[starts] >= m) & ((candidates[starts] == 0) | (candidates[starts] >= m))
+        if j < candidates.size - 1:
+            ok &= n - end >= m
+        cost = best[starts] + code((counts[end] - counts[candidates[starts]]) / tau) + beta
+        cost[~ok] = np.inf
+        previous[j] = int(np.argmin(cost))
+        best[j] = cost[previous[j]]
+    path, j, label = np.zeros(n, dtype=np.intp), candidates.size - 1, 0
+    while j > 0:
+        i = previous[j]
+        path[candidates[i] : candidates[j]] = label
+        label, j = label + 1, i
+    return path
+
+
+def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
+    if name in ("current", "suss_window"):
+        return _path(f, f["labels"])
+    if name == "penalty_x3":
+        return _path(f, f["labels"], penalty=3.0)
+    if name == "edges_unscored":
+        return _path(f, f["labels"], unscored=math.ceil(f["window"] / (2 * f["stride"])))
+    if name == "states_4":
+        labels, _ = spectral_state_labels(f["features"], n_states=4, random_state=0, max_landmarks=800, max_states=10)
+        return _path(f, labels)
+    if name == "free_means_chi2":
+        return _free_means(f)
+    if name == "occupancy":
+        return _occupancy(f)
+    raise ValueError(name)
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="a few recordings per suite")
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args(argv)
+    items = [(suite, name, x, truth) for suite in SUITES for name, x, truth in load_suite(suite, args.quick)]
+    print(f"[boundaries bench] fitting DeepSegmenter on {len(items)} recordings (twice: default and SuSS windows)", file=sys.stderr)
+    with ProcessPoolExecutor(2) as pool:
+        default = list(pool.map(_fit, [(x, None) for _, _, x, _ in items]))
+        suss = list(pool.map(_fit, [(x, _suss(x)) for _, _, x, _ in items]))
+    results: dict[str, Any] = {}
+    for variant in VARIANTS:
+        fits = suss if variant == "suss_window" else default
+        per_suite: dict[str, dict[str, float]] = {}
+        for (suite, _, x, truth), f in zip(items, fits):
+            found = _steps(_variant(variant, f), x.shape[0], f["stride"])
+            entry = per_suite.setdefault(suite, {"covering": 0.0, "n": 0, "found": 0, "true": 0})
+            entry["covering"] += covering(truth, found, x.shape[0])
+            entry["n"] += 1
+            entry["found"] += int(found.size)
+            entry["true"] += int(np.size(truth))
+        results[variant] = {s: {"covering": e["covering"] / e["n"], "found": e["found"], "true": e["true"]} for s, e in per_suite.items()}
+        print(f"[boundaries bench] {variant} done", file=sys.stderr)
+    out = {"quick": args.quick, "variants": results}
+    print(json.dumps(out, indent=2))
+    table = ["| variant | " + " | ".join(SUITES) + " |", "|---" * (len(SUITES) + 1) + "|"]
+    for variant, suites in results.items():
+        table.append(f"| {variant} | " + " | ".join(f"{suites[s]['covering']:.3f} ({suites[s]['found']}/{suites[s]['true']})" for s in SUITES) + " |")
+    print("\n".join(table))
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(out, indent=2))
+        args.out.with_suffix(".md").write_text("\n".join(table) + "\n")
+    return out
+
+
+if __name__ == "__main__":
+    main()
