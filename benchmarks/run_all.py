@@ -19,6 +19,7 @@ BENCHMARKS = {
     "library": "library.py",
     "segmentation_paper": "segmentation_paper.py",
     "segmentation": "segmentation.py",
+    "segmentation_boundaries": "segmentation_boundaries.py",
     "context_adapt": "context_adapt.py",
     "bags": "bags.py",
     "batch": "batch.py",

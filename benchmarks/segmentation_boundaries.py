@@ -24,7 +24,6 @@ Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--out FILE.json
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -36,6 +35,7 @@ from scipy.special import gammaln
 from scipy.stats import chi2
 
 import segpromp as sp
+from _common import emit
 from segmentation import SUITES, load_suite
 from segpromp.segmentation import boundaries
 from segpromp.segmentation.metrics import covering
@@ -186,15 +186,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             entry["true"] += int(np.size(truth))
         results[variant] = {s: {"covering": e["covering"] / e["n"], "found": e["found"], "true": e["true"]} for s, e in per_suite.items()}
         print(f"[boundaries bench] {variant} done", file=sys.stderr)
-    out = {"quick": args.quick, "variants": results}
-    print(json.dumps(out, indent=2))
+    out = emit({"quick": args.quick, "variants": results}, args.out)
     table = ["| variant | " + " | ".join(SUITES) + " |", "|---" * (len(SUITES) + 1) + "|"]
     for variant, suites in results.items():
         table.append(f"| {variant} | " + " | ".join(f"{suites[s]['covering']:.3f} ({suites[s]['found']}/{suites[s]['true']})" for s in SUITES) + " |")
     print("\n".join(table))
     if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(out, indent=2))
         args.out.with_suffix(".md").write_text("\n".join(table) + "\n")
     return out
 

@@ -469,10 +469,10 @@ class Skill(BaseEstimator):
         candidates = {"phases": (order, instances), "whole": whole}
         structure = self.structure
         self.structure_errors_ = None
+        self.chart_, self.n_dims_ = chart, n_dims
+        self.dt_ = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
         if structure == "auto":
             if len(order) > 1 and len(recordings) >= 3:
-                self.chart_, self.n_dims_ = chart, n_dims
-                self.dt_ = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
                 errors = {name: self._held_out_errors(members, tangent, times, ctx, recordings) for name, (_, members) in candidates.items()}
                 self.structure_errors_ = {name: float(np.mean(e)) for name, e in errors.items()}
                 structure = min(self.structure_errors_, key=self.structure_errors_.get)
@@ -485,9 +485,6 @@ class Skill(BaseEstimator):
         self.labels_ = labels
         self.phase_order_ = _phase_graph(sequences if structure == "phases" else [(0,)] * len(recordings), order)
         self.instances_ = instances
-        self.chart_ = chart
-        self.n_dims_ = n_dims
-        self.dt_ = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
         return self
 
     def _build(self, instances: list[list[tuple[int, int, int]]], tangent: list[np.ndarray], times: list[np.ndarray],
@@ -521,10 +518,9 @@ class Skill(BaseEstimator):
         between the points the warping path matches) between the rollout and the held-out
         demonstration, each resampled to 400 points over its duration, the positions in
         units of their spread over all demonstrations and the rotation vector in units of
-        its own. DTW compares shapes whatever their
-        timing: an oscillation out of phase with the demonstration's is not penalised as if
-        it were twice as wrong as no oscillation. A fold in which a phase keeps fewer than two
-        instances counts as an infinite error.
+        its own. DTW compares shapes whatever their timing: an oscillation out of phase with
+        the demonstration's is not penalised as if it were twice as wrong as no oscillation.
+        A fold in which a phase keeps fewer than two instances counts as an infinite error.
         """
         # one scale for the positions (coordinates in one unit: a per-coordinate scale would
         # make a nearly still coordinate's small offsets weigh as much as the motion) and one
