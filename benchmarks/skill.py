@@ -1,6 +1,6 @@
 """Skill against one whole-trajectory ProMP: leave-one-out generalisation from a new start.
 
-Usage: ``python benchmarks/skill.py [--quick] [--out FILE]``
+Usage: ``python benchmarks/skill.py [--quick] [--structure auto|phases|whole] [--out FILE]``
 
 Grating (12 KUKA demos, pose = xyz + quaternion): for each held-out demo, a ``Skill`` (default
 segmenter, labels never used) and one whole-trajectory ProMP (30 bases, the 7 columns as
@@ -71,7 +71,7 @@ def grating_phase(skill: sp.Skill, labels: list[np.ndarray]) -> int:
     return int(np.argmax(overlap))
 
 
-def grating(folds: list[int]) -> dict:
+def grating(folds: list[int], structure: str = "auto") -> dict:
     data = load_grating()
     demos, labels = data.demos, data.labels
     p99 = float(np.percentile(np.concatenate([np.linalg.norm(np.diff(d[:, :3], axis=0), axis=1) for d in demos]), 99))
@@ -84,7 +84,7 @@ def grating(folds: list[int]) -> dict:
         row = {"fold": held, "whole_promp": dtw_error(whole_promp(train, target[0])[:, :3], target[:, :3])}
         for name, segmenter in (("skill", None), ("oracle", GivenLabels(train_labels))):
             start = time.perf_counter()
-            skill = sp.Skill(segmenter=segmenter, quaternion_dims=(3, 4, 5, 6), random_state=0).fit(train)
+            skill = sp.Skill(segmenter=segmenter, quaternion_dims=(3, 4, 5, 6), structure=structure, random_state=0).fit(train)
             seconds = time.perf_counter() - start
             run = skill.generate(start=target[0])
             phase = grating_phase(skill, train_labels)
@@ -121,7 +121,7 @@ def grating(folds: list[int]) -> dict:
     return {"summary": summary, "folds": rows}
 
 
-def epfl(max_folds: int | None) -> dict:
+def epfl(max_folds: int | None, structure: str = "auto") -> dict:
     sets = {}
     for name in epfl3d_names():
         if not (name.startswith("3D_viapoint") or name.startswith("3D_Cshape")):
@@ -133,7 +133,7 @@ def epfl(max_folds: int | None) -> dict:
             train = [d for i, d in enumerate(demos) if i != held]
             target = demos[held]
             whole.append(dtw_error(whole_promp(train, target[0]), target))
-            skill = sp.Skill(random_state=0).fit(train)
+            skill = sp.Skill(structure=structure, random_state=0).fit(train)
             skill_err.append(dtw_error(skill.generate(start=target[0]).trajectory, target))
             kinds.append(len(skill.kinds_))
         sets[name] = {
@@ -151,10 +151,12 @@ def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="3 grating folds, 3 folds per EPFL set")
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--structure", choices=["auto", "phases", "whole"], default="auto", help="Skill(structure=...) (default auto)")
     args = parser.parse_args(argv)
     result = {
-        "grating": grating([0, 4, 8] if args.quick else list(range(12))),
-        "epfl3d": epfl(3 if args.quick else None),
+        "structure": args.structure,
+        "grating": grating([0, 4, 8] if args.quick else list(range(12)), args.structure),
+        "epfl3d": epfl(3 if args.quick else None, args.structure),
     }
     return emit(result, args.out)
 
