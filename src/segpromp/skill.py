@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.interpolate import interp1d
 from sklearn.base import BaseEstimator, clone
 
 from . import io
@@ -532,6 +533,10 @@ class Skill(BaseEstimator):
             if values[:, block].size:
                 spread[block] = np.sqrt(np.mean(values[:, block].var(axis=0))) or 1.0
         grid = np.linspace(0.0, 1.0, 400)
+
+        def resampled(y: np.ndarray) -> np.ndarray:
+            return interp1d(np.linspace(0.0, 1.0, len(y)), y, axis=0)(grid) / spread
+
         errors = []
         for held, demo in enumerate(tangent):
             subset = [[m for m in members if m[0] != held] for members in instances]
@@ -542,9 +547,7 @@ class Skill(BaseEstimator):
             model._build(subset, tangent, times, ctx, len(tangent))
             rollout = model.generate(start=recordings[held][0], context=None if ctx is None else ctx[held]).trajectory
             generated = self.chart_.to_tangent(rollout) if self.chart_ else rollout
-            resampled = [np.column_stack([np.interp(grid, np.linspace(0, 1, len(y)), y[:, j]) for j in range(y.shape[1])]) / spread
-                         for y in (generated, demo)]
-            errors.append(dtw_error(*resampled))
+            errors.append(dtw_error(resampled(generated), resampled(demo)))
         return np.array(errors)
 
     def _fit_phase(self, pieces: list[np.ndarray], piece_times: list[np.ndarray]) -> tuple[Any, str, float]:
