@@ -128,7 +128,7 @@ def epfl(max_folds: int | None, structure: str = "auto") -> dict:
             continue
         demos = [d[:, :3] for d in load_epfl3d(name)]
         folds = range(len(demos)) if max_folds is None else range(min(max_folds, len(demos)))
-        whole, skill_err, kinds = [], [], []
+        whole, skill_err, kinds, rows = [], [], [], []
         for held in folds:
             train = [d for i, d in enumerate(demos) if i != held]
             target = demos[held]
@@ -136,14 +136,17 @@ def epfl(max_folds: int | None, structure: str = "auto") -> dict:
             skill = sp.Skill(structure=structure, random_state=0).fit(train)
             skill_err.append(dtw_error(skill.generate(start=target[0]).trajectory, target))
             kinds.append(len(skill.kinds_))
+            rows.append({"fold": held, "whole_promp": whole[-1], "skill": skill_err[-1], "structure": skill.structure_,
+                         "structure_errors": skill.structure_errors_})
         sets[name] = {
             "folds": len(whole),
             "median_whole_promp_m": float(np.median(whole)),
             "median_skill_m": float(np.median(skill_err)),
             "ratio_skill_to_whole": float(np.median(skill_err) / np.median(whole)),
             "phases_per_skill_median": float(np.median(kinds)),
+            "per_fold": rows,
         }
-        print(f"{name}: {sets[name]}", file=sys.stderr)
+        print(f"{name}: {({k: v for k, v in sets[name].items() if k != 'per_fold'})}", file=sys.stderr)
     return {"sets": sets, "no_worse_on_all_sets": all(s["ratio_skill_to_whole"] <= 1.0 for s in sets.values())}
 
 

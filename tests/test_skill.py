@@ -365,12 +365,19 @@ def test_auto_structure_keeps_phases_that_predict_better():
 
 
 def test_auto_structure_drops_segments_the_demonstrations_do_not_share():
-    """One smooth reach cut at 20 % of the way in half the demonstrations and at 80 % in the others."""
+    """One smooth arc cut at 20 % of the way in half the demonstrations and at 80 % in the others.
+
+    Along a straight line any chaining of pieces of it is the line; along an arc, a phase
+    that is the rise in some demonstrations and the rise and most of the fall in others has
+    no consistent shape.
+    """
     rng = np.random.RandomState(3)
     demos, labels = [], []
     for i in range(8):
         n = 200 + rng.randint(-20, 20)
-        demos.append(_min_jerk(np.zeros(2), np.array([1.0, 0.5]) + rng.normal(0, 0.02, 2), n) + rng.normal(0, 1e-3, (n, 2)))
+        s = _min_jerk(np.zeros(1), np.ones(1), n)[:, 0]
+        arc = np.column_stack([s, (0.5 + rng.normal(0, 0.02)) * np.sin(np.pi * s)])
+        demos.append(arc + rng.normal(0, 1e-3, (n, 2)))
         cut = int(n * (0.2 if i % 2 else 0.8))
         labels.append(np.repeat([0, 1], [cut, n - cut]))
     skill = sp.Skill(segmenter=GivenLabels(labels), random_state=0).fit(demos)
@@ -380,6 +387,16 @@ def test_auto_structure_drops_segments_the_demonstrations_do_not_share():
     np.testing.assert_allclose(run.trajectory[0], demos[0][0], atol=1e-6)
     forced = sp.Skill(segmenter=GivenLabels(labels), structure="phases", random_state=0).fit(demos)
     assert forced.structure_ == "phases" and forced.n_phases_ == 2 and forced.structure_errors_ is None
+
+
+def test_auto_structure_is_decided_by_the_median_held_out_error(monkeypatch):
+    """One held-out demonstration that neither structure predicts must not decide the choice."""
+    demos, labels = task_demos(amplitude=0.2, spread=0.0)
+    folds = {3: np.array([1.0, 1.0, 1.0, 1.0, 100.0]), 1: np.array([2.0, 2.0, 2.0, 2.0, 2.0])}  # by number of phases
+    monkeypatch.setattr(sp.Skill, "_held_out_errors", lambda self, instances, *args: folds[len(instances)])
+    skill = sp.Skill(segmenter=GivenLabels(labels), random_state=0).fit(demos)
+    assert skill.structure_errors_ == {"phases": 1.0, "whole": 2.0}  # the means would be 20.8 and 2.0
+    assert skill.structure_ == "phases"
 
 
 def test_structure_survives_save_and_load(tmp_path):

@@ -340,9 +340,12 @@ class Skill(BaseEstimator):
         primitive over each whole demonstration (the segmentation is not used);
         ``"auto"``: the one that predicts the demonstrations better, left out one at a
         time: each structure is learned without a demonstration, run from its start and
-        compared with it (see ``structure_errors_``). Segments that are not consistent
-        across the demonstrations make a chained skill generalise worse than one
-        primitive; this is where that shows.
+        compared with it, and the one with the lower median error is kept (see
+        ``structure_errors_``). Segments that are not consistent across the demonstrations
+        make a chained skill generalise worse than one primitive; this is where that shows.
+        The median, not the mean: with a dozen demonstrations one held-out demonstration
+        that no model predicts would decide a mean, and a new execution is judged by the
+        typical error, as the leave-one-out figures of a skill are.
     random_state : None, int or RandomState
         Seed of the default segmenter and of the context models.
 
@@ -352,7 +355,7 @@ class Skill(BaseEstimator):
         ``"phases"`` or ``"whole"``: the structure in use.
     structure_errors_ : dict or None
         With ``structure="auto"`` and at least two phases and three demonstrations: the
-        mean leave-one-out DTW error of each structure (the rollout from the left-out
+        median leave-one-out DTW error of each structure (the rollout from the left-out
         demonstration's start against it, both resampled to 400 points, positions and
         rotation vector each in units of their spread over the demonstrations).
     segmenter_ : segmenter
@@ -475,7 +478,7 @@ class Skill(BaseEstimator):
         if structure == "auto":
             if len(order) > 1 and len(recordings) >= 3:
                 errors = {name: self._held_out_errors(members, tangent, times, ctx, recordings) for name, (_, members) in candidates.items()}
-                self.structure_errors_ = {name: float(np.mean(e)) for name, e in errors.items()}
+                self.structure_errors_ = {name: float(np.median(e)) for name, e in errors.items()}
                 structure = min(self.structure_errors_, key=self.structure_errors_.get)
             else:
                 structure = "phases"
