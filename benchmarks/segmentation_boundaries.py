@@ -15,7 +15,17 @@ is kept, and each variant below replaces only what turns them into change points
 * ``edges_unscored``: the current path with the windows within half a window of either end
   costing the same in every state;
 * ``suss_window``: DeepSegmenter refitted with the window chosen by SuSS (claspy) instead of
-  the red-noise period, then the current path.
+  the red-noise period, then the current path;
+* ``absolute_eigengap``: the number of states at the largest absolute gap ``λ_{K+1} − λ_K``
+  (von Luxburg's eigengap) instead of the relative one, then the current path;
+* ``mdl_state_count``: the number of states ``K = 1 .. 10`` whose minimum-description-length
+  path has the least total code length, the states' Gaussian model included (``½ n/τ log det Σ``
+  plus ``½ K F log(n / τ)`` for the means: BIC over K);
+* ``micro_states_occupancy``: ten states, then the occupancy code above (a regime is a
+  distribution over many small states, as in bag-of-states segmentation);
+* ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
+  truth best. It reads the truth, so it is not a method: it bounds what any choice of the
+  number of states can reach with these features and this path.
 
 Prints one JSON document and a Markdown table (covering, found/true change points per suite).
 Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--out FILE.json]``
@@ -41,7 +51,9 @@ from segpromp.segmentation import boundaries
 from segpromp.segmentation.metrics import covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
-VARIANTS = ("current", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window")
+VARIANTS = ("current", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
+            "absolute_eigengap", "mdl_state_count", "micro_states_occupancy", "best_state_count")
+STATE_COUNTS = range(1, 11)
 
 
 class _Recording(sp.DeepSegmenter):
@@ -146,6 +158,41 @@ def _occupancy(f: dict[str, Any]) -> np.ndarray:
     return path
 
 
+def _labels(f: dict[str, Any], n_states: int) -> np.ndarray:
+    """The eq. (2) clustering of the recording's features into ``n_states`` states (kept in ``f``)."""
+    cache = f.setdefault("labels_by_count", {})
+    if n_states not in cache:
+        x = f["features"]
+        cache[n_states] = (np.zeros(len(x), dtype=np.intp) if n_states == 1
+                           else spectral_state_labels(x, n_states=n_states, random_state=0, max_landmarks=800, max_states=10)[0])
+    return cache[n_states]
+
+
+def _description_length(f: dict[str, Any], path: np.ndarray) -> float:
+    """Total code length of a state path: data under the states' Gaussians, change points, the means."""
+    from sklearn.covariance import LedoitWolf
+
+    x = f["features"].astype(np.float64)
+    n, dims = x.shape
+    tau = 2.0 * f["horizon"]
+    used = np.unique(path)
+    means = np.zeros((int(path.max()) + 1, dims))
+    for k in used:
+        means[k] = x[path == k].mean(axis=0)
+    residual = x - means[path]
+    cov = LedoitWolf(assume_centered=True).fit(residual).covariance_
+    mahalanobis = float(np.einsum("ij,ij->", residual @ np.linalg.inv(cov), residual))
+    switches = int(np.count_nonzero(path[1:] != path[:-1]))
+    n_eff = max(2.0, n / tau)
+    beta = boundaries.change_point_penalty(n, tau, used.size)
+    return 0.5 * mahalanobis / tau + 0.5 * n_eff * np.linalg.slogdet(cov)[1] + beta * switches + 0.5 * used.size * dims * math.log(n_eff)
+
+
+def _absolute_eigengap(f: dict[str, Any]) -> int:
+    _, info = spectral_state_labels(f["features"], random_state=0, max_landmarks=800, max_states=10)
+    return int(np.argmax(np.diff(info["eigenvalues"])[1:])) + 2
+
+
 def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     if name in ("current", "suss_window"):
         return _path(f, f["labels"])
@@ -160,6 +207,12 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         return _free_means(f)
     if name == "occupancy":
         return _occupancy(f)
+    if name == "absolute_eigengap":
+        return _path(f, _labels(f, _absolute_eigengap(f)))
+    if name == "mdl_state_count":
+        return min((_path(f, _labels(f, k)) for k in STATE_COUNTS), key=lambda path: _description_length(f, path))
+    if name == "micro_states_occupancy":
+        return _occupancy(dict(f, labels=_labels(f, 10)))
     raise ValueError(name)
 
 
@@ -178,7 +231,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         fits = suss if variant == "suss_window" else default
         per_suite: dict[str, dict[str, float]] = {}
         for (suite, _, x, truth), f in zip(items, fits):
-            found = _steps(_variant(variant, f), x.shape[0], f["stride"])
+            if variant == "best_state_count":
+                candidates = (_steps(_path(f, _labels(f, k)), x.shape[0], f["stride"]) for k in STATE_COUNTS)
+                found = max(candidates, key=lambda c: covering(truth, c, x.shape[0]))
+            else:
+                found = _steps(_variant(variant, f), x.shape[0], f["stride"])
             entry = per_suite.setdefault(suite, {"covering": 0.0, "n": 0, "found": 0, "true": 0})
             entry["covering"] += covering(truth, found, x.shape[0])
             entry["n"] += 1
