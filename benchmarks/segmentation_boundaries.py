@@ -21,6 +21,10 @@ is kept, and each variant below replaces only what turns them into change points
 * ``mdl_state_count``: the number of states ``K = 1 .. 10`` whose minimum-description-length
   path has the least total code length, the states' Gaussian model included (``½ n/τ log det Σ``
   plus ``½ K F log(n / τ)`` for the means: BIC over K);
+* ``prediction_strength``: the largest ``K`` whose clustering is reproducible (Tibshirani &
+  Walther 2005): the windows split into alternating blocks of one phase's length, each half
+  clustered, and a state of one half kept together by the other's clustering (nearest window)
+  in at least 80 % of its pairs, both ways on average; then the current path;
 * ``micro_states_occupancy``: ten states, then the occupancy code above (a regime is a
   distribution over many small states, as in bag-of-states segmentation);
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
@@ -52,7 +56,7 @@ from segpromp.segmentation.metrics import covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
 VARIANTS = ("current", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
-            "absolute_eigengap", "mdl_state_count", "micro_states_occupancy", "best_state_count")
+            "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
@@ -193,6 +197,25 @@ def _absolute_eigengap(f: dict[str, Any]) -> int:
     return int(np.argmax(np.diff(info["eigenvalues"])[1:])) + 2
 
 
+def _prediction_strength(f: dict[str, Any], n_states: int, threshold: float = 0.8) -> bool:
+    from sklearn.neighbors import NearestNeighbors
+
+    x = f["features"]
+    block = (np.arange(len(x)) // max(1, math.ceil(f["window"] / f["stride"]))) % 2
+    halves = [x[block == 0], x[block == 1]]
+    labels = [spectral_state_labels(h, n_states=n_states, random_state=0, max_landmarks=400, max_states=10)[0] for h in halves]
+    strength = 0.0
+    for a, b in ((0, 1), (1, 0)):
+        nearest = NearestNeighbors(n_neighbors=1).fit(halves[a]).kneighbors(halves[b], return_distance=False)[:, 0]
+        predicted, shares = labels[a][nearest], []
+        for state in np.unique(labels[b]):
+            counts = np.bincount(predicted[labels[b] == state])
+            if counts.sum() >= 2:
+                shares.append((counts * (counts - 1)).sum() / (counts.sum() * (counts.sum() - 1)))
+        strength += 0.5 * min(shares)
+    return strength >= threshold
+
+
 def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     if name in ("current", "suss_window"):
         return _path(f, f["labels"])
@@ -211,6 +234,8 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         return _path(f, _labels(f, _absolute_eigengap(f)))
     if name == "mdl_state_count":
         return min((_path(f, _labels(f, k)) for k in STATE_COUNTS), key=lambda path: _description_length(f, path))
+    if name == "prediction_strength":
+        return _path(f, _labels(f, max([k for k in STATE_COUNTS if k > 1 and _prediction_strength(f, k)], default=1)))
     if name == "micro_states_occupancy":
         return _occupancy(dict(f, labels=_labels(f, 10)))
     raise ValueError(name)

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 from dtaidistance import dtw_ndim
 from scipy.ndimage import uniform_filter1d
+from scipy.stats import wilcoxon
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import emit  # noqa: E402
@@ -143,6 +144,8 @@ def epfl(max_folds: int | None, structure: str = "auto") -> dict:
             "median_whole_promp_m": float(np.median(whole)),
             "median_skill_m": float(np.median(skill_err)),
             "ratio_skill_to_whole": float(np.median(skill_err) / np.median(whole)),
+            # one-sided paired test of "the Skill's error is larger", fold by fold
+            "wilcoxon_p_skill_worse": float(wilcoxon(skill_err, whole, alternative="greater").pvalue),
             "phases_per_skill_median": float(np.median(kinds)),
             "per_fold": rows,
         }
