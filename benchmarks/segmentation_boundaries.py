@@ -27,6 +27,11 @@ is kept, and each variant below replaces only what turns them into change points
   in at least 80 % of its pairs, both ways on average; then the current path;
 * ``micro_states_occupancy``: ten states, then the occupancy code above (a regime is a
   distribution over many small states, as in bag-of-states segmentation);
+* ``learned_only``, ``embedding_only``, ``embedding_and_descriptors``: the states clustered
+  (relative eigengap, as the library does) from one block of features instead of the GRU
+  states joined with the raw descriptors: the GRU states alone, the autoencoder's embeddings
+  alone (averaged over one window, like the GRU states), or the embeddings joined with the raw
+  descriptors; then the current path on those features;
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
   number of states can reach with these features and this path.
@@ -45,6 +50,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 from scipy.special import gammaln
 from scipy.stats import chi2
 
@@ -52,11 +58,14 @@ import segpromp as sp
 from _common import emit
 from segmentation import SUITES, load_suite
 from segpromp.segmentation import boundaries
+from segpromp.segmentation.deep import _relative_eigengap
+from segpromp.segmentation.features import standardised_block
 from segpromp.segmentation.metrics import covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
 VARIANTS = ("current", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
-            "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy", "best_state_count")
+            "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy",
+            "learned_only", "embedding_only", "embedding_and_descriptors", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
@@ -72,7 +81,9 @@ def _fit(args: tuple[np.ndarray, int | None]) -> dict[str, Any]:
     x, window = args
     seg = _Recording(window=window, random_state=0, verbose=False).fit(x)
     features, labels = seg.stage4_
-    return {"features": features[0], "labels": labels[0], "window": seg.window_, "stride": seg.stride_, "horizon": seg._horizon()}
+    return {"features": features[0], "labels": labels[0], "window": seg.window_, "stride": seg.stride_, "horizon": seg._horizon(),
+            "n_learned": seg.hidden_states_.shape[1],
+            "embedding": standardised_block(uniform_filter1d(seg.embedding_, size=seg._horizon(), axis=0, mode="nearest"))}
 
 
 def _suss(x: np.ndarray) -> int:
@@ -216,6 +227,17 @@ def _prediction_strength(f: dict[str, Any], n_states: int, threshold: float = 0.
     return strength >= threshold
 
 
+def _feature_block(f: dict[str, Any], name: str) -> dict[str, Any]:
+    """The recording's stage-4 input with other features, clustered as the library clusters its own."""
+    learned, descriptors = f["features"][:, : f["n_learned"]], f["features"][:, f["n_learned"] :]
+    x = {"learned_only": learned, "embedding_only": f["embedding"], "embedding_and_descriptors": np.hstack([f["embedding"], descriptors])}[name]
+    labels, info = spectral_state_labels(x, random_state=0, max_landmarks=800, max_states=10)
+    n_states = _relative_eigengap(info["eigenvalues"])
+    if n_states != info["n_states"]:
+        labels, _ = spectral_state_labels(x, n_states=n_states, random_state=0, max_landmarks=800, max_states=10)
+    return dict(f, features=x, labels=labels)
+
+
 def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     if name in ("current", "suss_window"):
         return _path(f, f["labels"])
@@ -236,6 +258,9 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         return min((_path(f, _labels(f, k)) for k in STATE_COUNTS), key=lambda path: _description_length(f, path))
     if name == "prediction_strength":
         return _path(f, _labels(f, max([k for k in STATE_COUNTS if k > 1 and _prediction_strength(f, k)], default=1)))
+    if name in ("learned_only", "embedding_only", "embedding_and_descriptors"):
+        g = _feature_block(f, name)
+        return _path(g, g["labels"])
     if name == "micro_states_occupancy":
         return _occupancy(dict(f, labels=_labels(f, 10)))
     raise ValueError(name)
