@@ -120,11 +120,25 @@ def method_runner(name: str, seed: int = 0) -> Callable[[np.ndarray], np.ndarray
     raise ValueError(f"unknown method {name!r}")
 
 
+#: every method gets the memory DeepSegmenter's target allows (issue 14: 2 GB at 100 000 x 7)
+MEMORY_BUDGET = 2 * 2**30
+
+
+def memory_needed(method: str, n_steps: int) -> int:
+    """Bytes a method's ``T x T`` structure needs: ruptures' kernel cost builds every pairwise distance (SciPy ``pdist``)."""
+    return 8 * n_steps * (n_steps - 1) // 2 if method == "ruptures_rbf" else 0
+
+
 def run_suite(method: str, items: list[tuple[str, np.ndarray, np.ndarray]], seed: int = 0) -> dict[str, Any]:
     runner = method_runner(method, seed)
     covers, f1s, per_item, found, true = [], [], {}, 0, 0
     start = time.perf_counter()
     for name, x, true_cps in items:
+        needed = memory_needed(method, x.shape[0])
+        if needed > MEMORY_BUDGET:
+            per_item[name] = {"not_run": f"needs {needed / 2**30:.1f} GiB for its T x T distances (budget {MEMORY_BUDGET / 2**30:.0f} GiB)"}
+            progress(f"{method}: {name} not run ({per_item[name]['not_run']})")
+            continue
         pred = np.asarray(runner(x), dtype=np.intp)
         pred = pred[(pred > 0) & (pred < x.shape[0])]
         n = x.shape[0]
@@ -135,11 +149,13 @@ def run_suite(method: str, items: list[tuple[str, np.ndarray, np.ndarray]], seed
         per_item[name] = {"covering": round(c, 4), "f1": round(f, 4), "n_predicted": int(pred.size), "n_true": int(np.size(true_cps))}
     seconds = time.perf_counter() - start
     return {
-        "covering": float(np.mean(covers)),
-        "f1": float(np.mean(f1s)),
+        "covering": float(np.mean(covers)) if covers else float("nan"),
+        "f1": float(np.mean(f1s)) if f1s else float("nan"),
         "found": found,
         "true": true,
         "seconds": seconds,
+        "recordings_run": len(covers),
+        "recordings": len(items),
         "per_recording": per_item,
     }
 
@@ -202,9 +218,10 @@ def markdown(results: dict[str, Any]) -> str:
         cells = []
         for s in suites:
             r = results["suites"][s].get(method)
+            partial = "" if r is None or r.get("recordings_run", r.get("recordings")) == r.get("recordings") else f" ({r['recordings_run']} of {r['recordings']} run)"
             cells.append(
                 "—|—|—|—" if r is None
-                else f"{r['covering']:.3f} | {r['f1']:.3f} | {r['found']}/{r['true']} | {r['seconds']:.1f}"
+                else f"{r['covering']:.3f}{partial} | {r['f1']:.3f} | {r['found']}/{r['true']} | {r['seconds']:.1f}"
             )
         rows.append(f"| {method} | " + " | ".join(cells) + " |")
     spreads = [
