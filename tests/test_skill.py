@@ -389,6 +389,17 @@ def test_auto_structure_drops_segments_the_demonstrations_do_not_share():
     assert forced.structure_ == "phases" and forced.n_phases_ == 2 and forced.structure_errors_ is None
 
 
+def test_auto_structure_compares_one_phase_that_leaves_parts_of_demonstrations_out():
+    """One phase is the whole structure only when it spans every demonstration."""
+    rng = np.random.RandomState(0)
+    demos = [_min_jerk(np.zeros(2), np.array([1.0, 0.5]) + rng.normal(0, 0.02, 2), 150) + rng.normal(0, 1e-3, (150, 2)) for _ in range(6)]
+    one_state = [np.zeros(150, dtype=int) for _ in demos]
+    assert sp.Skill(segmenter=GivenLabels(one_state), random_state=0).fit(demos).structure_errors_ is None
+    other = [lab + 1 if d < 2 else lab for d, lab in enumerate(one_state)]  # two demonstrations in another state
+    skill = sp.Skill(segmenter=GivenLabels(other), random_state=0).fit(demos)
+    assert set(skill.structure_errors_) == {"phases", "whole"}
+
+
 def test_auto_structure_is_decided_by_the_median_held_out_error(monkeypatch):
     """One held-out demonstration that neither structure predicts must not decide the choice."""
     demos, labels = task_demos(amplitude=0.2, spread=0.0)

@@ -354,7 +354,8 @@ class Skill(BaseEstimator):
     structure_ : str
         ``"phases"`` or ``"whole"``: the structure in use.
     structure_errors_ : dict or None
-        With ``structure="auto"`` and at least two phases and three demonstrations: the
+        With ``structure="auto"``, three demonstrations or more, and phases that are not the
+        whole demonstrations (two phases or more, or one that leaves parts of some out): the
         median leave-one-out DTW error of each structure (the rollout from the left-out
         demonstration's start against it, both resampled to 400 points, positions and
         rotation vector each in units of their spread over the demonstrations).
@@ -476,7 +477,8 @@ class Skill(BaseEstimator):
         self.chart_, self.n_dims_ = chart, n_dims
         self.dt_ = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
         if structure == "auto":
-            if len(order) > 1 and len(recordings) >= 3:
+            # one phase that spans every demonstration is the whole structure: nothing to choose
+            if instances != whole[1] and len(recordings) >= 3:
                 errors = {name: self._held_out_errors(members, tangent, times, ctx, recordings) for name, (_, members) in candidates.items()}
                 self.structure_errors_ = {name: float(np.median(e)) for name, e in errors.items()}
                 structure = min(self.structure_errors_, key=self.structure_errors_.get)
