@@ -58,7 +58,7 @@ import segpromp as sp
 from _common import emit
 from segmentation import SUITES, load_suite
 from segpromp.segmentation import boundaries
-from segpromp.segmentation.deep import _relative_eigengap
+from segpromp.segmentation.deep import cluster_states
 from segpromp.segmentation.features import standardised_block
 from segpromp.segmentation.metrics import covering
 from segpromp.segmentation.spectral import spectral_state_labels
@@ -173,13 +173,13 @@ def _occupancy(f: dict[str, Any]) -> np.ndarray:
     return path
 
 
-def _labels(f: dict[str, Any], n_states: int) -> np.ndarray:
-    """The eq. (2) clustering of the recording's features into ``n_states`` states (kept in ``f``)."""
-    cache = f.setdefault("labels_by_count", {})
+def _state_count_path(f: dict[str, Any], n_states: int) -> np.ndarray:
+    """The current path over the eq. (2) clustering into ``n_states`` states (kept in ``f``: several variants read it)."""
+    cache = f.setdefault("path_by_count", {})
     if n_states not in cache:
         x = f["features"]
-        cache[n_states] = (np.zeros(len(x), dtype=np.intp) if n_states == 1
-                           else spectral_state_labels(x, n_states=n_states, random_state=0, max_landmarks=800, max_states=10)[0])
+        labels = np.zeros(len(x), dtype=np.intp) if n_states == 1 else cluster_states(x, n_states, 0)[0]
+        cache[n_states] = _path(f, labels)
     return cache[n_states]
 
 
@@ -204,7 +204,7 @@ def _description_length(f: dict[str, Any], path: np.ndarray) -> float:
 
 
 def _absolute_eigengap(f: dict[str, Any]) -> int:
-    _, info = spectral_state_labels(f["features"], random_state=0, max_landmarks=800, max_states=10)
+    _, info = spectral_state_labels(f["features"], random_state=0, max_landmarks=800, max_states=10)  # only the spectrum
     return int(np.argmax(np.diff(info["eigenvalues"])[1:])) + 2
 
 
@@ -231,10 +231,7 @@ def _feature_block(f: dict[str, Any], name: str) -> dict[str, Any]:
     """The recording's stage-4 input with other features, clustered as the library clusters its own."""
     learned, descriptors = f["features"][:, : f["n_learned"]], f["features"][:, f["n_learned"] :]
     x = {"learned_only": learned, "embedding_only": f["embedding"], "embedding_and_descriptors": np.hstack([f["embedding"], descriptors])}[name]
-    labels, info = spectral_state_labels(x, random_state=0, max_landmarks=800, max_states=10)
-    n_states = _relative_eigengap(info["eigenvalues"])
-    if n_states != info["n_states"]:
-        labels, _ = spectral_state_labels(x, n_states=n_states, random_state=0, max_landmarks=800, max_states=10)
+    labels, _ = cluster_states(x, None, 0)
     return dict(f, features=x, labels=labels)
 
 
@@ -246,23 +243,22 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     if name == "edges_unscored":
         return _path(f, f["labels"], unscored=math.ceil(f["window"] / (2 * f["stride"])))
     if name == "states_4":
-        labels, _ = spectral_state_labels(f["features"], n_states=4, random_state=0, max_landmarks=800, max_states=10)
-        return _path(f, labels)
+        return _state_count_path(f, 4)
     if name == "free_means_chi2":
         return _free_means(f)
     if name == "occupancy":
         return _occupancy(f)
     if name == "absolute_eigengap":
-        return _path(f, _labels(f, _absolute_eigengap(f)))
+        return _state_count_path(f, _absolute_eigengap(f))
     if name == "mdl_state_count":
-        return min((_path(f, _labels(f, k)) for k in STATE_COUNTS), key=lambda path: _description_length(f, path))
+        return min((_state_count_path(f, k) for k in STATE_COUNTS), key=lambda path: _description_length(f, path))
     if name == "prediction_strength":
-        return _path(f, _labels(f, max([k for k in STATE_COUNTS if k > 1 and _prediction_strength(f, k)], default=1)))
+        return _state_count_path(f, max([k for k in STATE_COUNTS if k > 1 and _prediction_strength(f, k)], default=1))
     if name in ("learned_only", "embedding_only", "embedding_and_descriptors"):
         g = _feature_block(f, name)
         return _path(g, g["labels"])
     if name == "micro_states_occupancy":
-        return _occupancy(dict(f, labels=_labels(f, 10)))
+        return _occupancy(dict(f, labels=cluster_states(f["features"], 10, 0)[0]))
     raise ValueError(name)
 
 
@@ -282,7 +278,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         per_suite: dict[str, dict[str, float]] = {}
         for (suite, _, x, truth), f in zip(items, fits):
             if variant == "best_state_count":
-                candidates = (_steps(_path(f, _labels(f, k)), x.shape[0], f["stride"]) for k in STATE_COUNTS)
+                candidates = (_steps(_state_count_path(f, k), x.shape[0], f["stride"]) for k in STATE_COUNTS)
                 found = max(candidates, key=lambda c: covering(truth, c, x.shape[0]))
             else:
                 found = _steps(_variant(variant, f), x.shape[0], f["stride"])

@@ -258,20 +258,13 @@ class DeepSegmenter(BaseSegmenter):
         """Stage 3: eq. (2) clustering of hidden states + raw descriptors; ``(features, states)`` per recording."""
         from scipy.ndimage import uniform_filter1d
 
-        from ..spectral import spectral_state_labels
-
         # averaged over one window: removes the within-period oscillation of the states
         learned = standardised_block(np.concatenate([uniform_filter1d(h, size=self._horizon(), axis=0, mode="nearest") for h in hidden]))
         w0 = max(2, self.stride_)
         raw = local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
         raw = standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))
         joint = np.concatenate([learned, raw], axis=1)
-        cluster = dict(random_state=int(rng.randint(0, 2**31 - 1)), max_landmarks=_LANDMARKS, max_states=_MAX_STATES)
-        labels, info = spectral_state_labels(joint, n_states=p["n_states"], **cluster)  # eq. (2)
-        if p["n_states"] is None:
-            n_states = _relative_eigengap(info["eigenvalues"])
-            if n_states != info["n_states"]:
-                labels, info = spectral_state_labels(joint, n_states=n_states, **cluster)
+        labels, info = cluster_states(joint, p["n_states"], int(rng.randint(0, 2**31 - 1)))
         self.spectral_info_ = info
         splits = np.cumsum([h.shape[0] for h in hidden])[:-1]
         self.window_states_ = np.split(labels, splits)
@@ -296,6 +289,19 @@ def _z_scored(recordings: list[np.ndarray]) -> list[np.ndarray]:
     mean, scale = stacked.mean(axis=0), stacked.std(axis=0)
     scale[scale <= 1e-12 * np.maximum(1.0, np.abs(mean))] = np.inf
     return [(r - mean) / scale for r in recordings]
+
+
+def cluster_states(features: np.ndarray, n_states: int | None, random_state: int) -> tuple[np.ndarray, dict[str, Any]]:
+    """Stage 3's eq. (2) clustering of window features: ``n_states`` states, or the relative eigengap's number when None."""
+    from ..spectral import spectral_state_labels
+
+    cluster = dict(random_state=random_state, max_landmarks=_LANDMARKS, max_states=_MAX_STATES)
+    labels, info = spectral_state_labels(features, n_states=n_states, **cluster)
+    if n_states is None:
+        chosen = _relative_eigengap(info["eigenvalues"])
+        if chosen != info["n_states"]:
+            labels, info = spectral_state_labels(features, n_states=chosen, **cluster)
+    return labels, info
 
 
 def _relative_eigengap(eigenvalues: np.ndarray) -> int:
