@@ -532,9 +532,9 @@ class Skill(BaseEstimator):
         # make a nearly still coordinate's small offsets weigh as much as the motion) and one
         # for the rotation vector, so that metres and radians are comparable
         values = np.concatenate(tangent)
-        rotation = values.shape[1] - 3 if self.chart_ else values.shape[1]
+        first_rotation = values.shape[1] - 3 if self.chart_ else values.shape[1]  # the rotation vector is last
         spread = np.empty(values.shape[1])
-        for block in (slice(0, rotation), slice(rotation, None)):
+        for block in (slice(0, first_rotation), slice(first_rotation, None)):
             if values[:, block].size:
                 spread[block] = np.sqrt(np.mean(values[:, block].var(axis=0))) or 1.0
         grid = np.linspace(0.0, 1.0, 400)
