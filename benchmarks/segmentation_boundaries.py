@@ -32,12 +32,26 @@ is kept, and each variant below replaces only what turns them into change points
   states joined with the raw descriptors: the GRU states alone, the autoencoder's embeddings
   alone (averaged over one window, like the GRU states), or the embeddings joined with the raw
   descriptors; then the current path on those features;
+* ``regimes_tau_half``, ``regimes_tau_2h``: the current path, then its state switches grouped
+  into regimes, a segment being any distribution over the states (the occupancy code above applied
+  to the path instead of the clustering's labels), with ``τ = h / 2`` (as ``occupancy``) and with the
+  library's ``τ = 2 h``: two-level phases (a regime of alternating states is one phase);
+* ``graph_scan``, ``graph_scan_seeded``: no states at all. The kNN graph of the features (``k = 5``,
+  neighbours closer in time than ``τ = 2 h`` windows left out) and Chen & Zhang's (2015) graph-based
+  scan: the standardised count of edges crossing each split, against its permutation mean and
+  variance. ``graph_scan`` splits by binary segmentation while the best split of a segment clears
+  ``α / (n_segment / τ)`` (α = 0.01, one-sided normal); ``graph_scan_seeded`` scans seeded intervals
+  (Kovács et al. 2023, decay √2) and keeps the narrowest significant ones first (Baranowski et al.'s
+  NOT), Bonferroni over ``Σ n_interval / τ`` positions;
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
   number of states can reach with these features and this path.
 
 Prints one JSON document and a Markdown table (covering, found/true change points per suite).
-Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--out FILE.json]``
+``--cache DIR`` keeps every recording's fits there (``.npz``) and reads them back on the next run,
+so that a new variant is scored in seconds; ``--variants`` scores only the ones named.
+
+Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--cache DIR] [--variants ...] [--out FILE.json]``
 """
 
 from __future__ import annotations
@@ -65,7 +79,8 @@ from segpromp.segmentation.spectral import spectral_state_labels
 
 VARIANTS = ("current", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
             "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy",
-            "learned_only", "embedding_only", "embedding_and_descriptors", "best_state_count")
+            "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_half", "regimes_tau_2h",
+            "graph_scan", "graph_scan_seeded", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
@@ -84,6 +99,24 @@ def _fit(args: tuple[np.ndarray, int | None]) -> dict[str, Any]:
     return {"features": features[0], "labels": labels[0], "window": seg.window_, "stride": seg.stride_, "horizon": seg._horizon(),
             "n_learned": seg.hidden_states_.shape[1],
             "embedding": standardised_block(uniform_filter1d(seg.embedding_, size=seg._horizon(), axis=0, mode="nearest"))}
+
+
+def _cached_fits(items: list[tuple[str, str, np.ndarray, np.ndarray]], cache: Path | None, suss: bool) -> list[dict[str, Any]]:
+    """Both fits of every recording, from ``cache`` where it has them (then stored there)."""
+    paths = [None if cache is None else cache / f"{suite}-{name}-{'suss' if suss else 'default'}.npz" for suite, name, _, _ in items]
+    todo = [i for i, path in enumerate(paths) if path is None or not path.exists()]
+    fits: dict[int, dict[str, Any]] = {}
+    with ProcessPoolExecutor(2) as pool:
+        for i, f in zip(todo, pool.map(_fit, [(items[i][2], _suss(items[i][2]) if suss else None) for i in todo])):
+            fits[i] = f
+            if paths[i] is not None:
+                paths[i].parent.mkdir(parents=True, exist_ok=True)
+                np.savez(paths[i], **f)
+    for i, path in enumerate(paths):
+        if i not in fits:
+            with np.load(path) as stored:
+                fits[i] = {k: stored[k] if stored[k].ndim else stored[k].item() for k in stored.files}
+    return [fits[i] for i in range(len(items))]
 
 
 def _suss(x: np.ndarray) -> int:
@@ -141,10 +174,10 @@ def _free_means(f: dict[str, Any], alpha: float = 0.01) -> np.ndarray:
     return path
 
 
-def _occupancy(f: dict[str, Any]) -> np.ndarray:
+def _occupancy(f: dict[str, Any], tau: float | None = None) -> np.ndarray:
     z = np.asarray(f["labels"])
     n, k = z.size, int(z.max()) + 1
-    tau = 0.5 * f["horizon"]
+    tau = 0.5 * f["horizon"] if tau is None else tau
     m = max(1, math.ceil(f["window"] / f["stride"]))
     counts = np.concatenate([np.zeros((1, k)), np.cumsum(np.eye(k)[z], axis=0)])
     candidates = np.concatenate([[0], np.flatnonzero(z[1:] != z[:-1]) + 1, [n]])
@@ -170,6 +203,79 @@ def _occupancy(f: dict[str, Any]) -> np.ndarray:
         i = previous[j]
         path[candidates[i] : candidates[j]] = label
         label, j = label + 1, i
+    return path
+
+
+def _knn_edges(x: np.ndarray, k: int, exclusion: int) -> np.ndarray:
+    """Undirected kNN graph ``(M, 2)``, ``i < j``; neighbours within ``exclusion`` rows of each other are left out."""
+    from sklearn.neighbors import NearestNeighbors
+
+    n = len(x)
+    neighbours = NearestNeighbors(n_neighbors=min(n - 1, k + 2 * exclusion + 1)).fit(x).kneighbors(x, return_distance=False)
+    far = np.abs(neighbours - np.arange(n)[:, None]) > exclusion
+    rank = np.cumsum(far, axis=1)
+    rows, cols = np.nonzero(far & (rank <= k))
+    pairs = np.stack([rows, neighbours[rows, cols]], axis=1)
+    return np.unique(np.sort(pairs, axis=1), axis=0)
+
+
+def _crossing_scan(edges: np.ndarray, a: int, b: int, m: int) -> tuple[int, float] | None:
+    """Best split of ``[a, b)`` by Chen & Zhang's standardised crossing count ``(E R − R) / sd R`` (their Lemma 2.1)."""
+    sub = edges[(edges[:, 0] >= a) & (edges[:, 1] < b)] - a
+    n, n_edges = b - a, len(sub)
+    if n_edges < 2 or n < max(4, 2 * m):
+        return None
+    degree = np.bincount(sub.ravel(), minlength=n).astype(np.float64)
+    delta = np.zeros(n + 1)
+    np.add.at(delta, sub[:, 0] + 1, 1.0)
+    np.add.at(delta, sub[:, 1] + 1, -1.0)
+    crossing = np.cumsum(delta)[:n]  # edges i < t <= j, left part [0, t)
+    t = np.arange(n, dtype=np.float64)
+    p1 = 2 * t * (n - t) / (n * (n - 1))
+    p2 = 4 * t * (t - 1) * (n - t) * (n - t - 1) / (n * (n - 1) * (n - 2) * (n - 3))
+    var = p2 * n_edges + (0.5 * p1 - p2) * np.sum(degree**2) + (p2 - p1**2) * n_edges**2
+    z = np.full(n, -np.inf)
+    ok = (t >= m) & (t <= n - m) & (var > 0)
+    z[ok] = (p1[ok] * n_edges - crossing[ok]) / np.sqrt(var[ok])
+    best = int(np.argmax(z))
+    return (a + best, float(z[best])) if np.isfinite(z[best]) else None
+
+
+def _seeded_intervals(n: int, m: int, decay: float = math.sqrt(2.0)) -> list[tuple[int, int]]:
+    intervals, length = {(0, n)}, n / decay
+    while length >= 2 * m:
+        count = 2 * math.ceil(n / length) - 1
+        shift = (n - length) / (count - 1)
+        intervals.update((int(round(i * shift)), min(n, int(round(i * shift + length)))) for i in range(count))
+        length /= decay
+    return sorted(intervals)
+
+
+def _graph_scan(f: dict[str, Any], seeded: bool, k: int = 5, alpha: float = 0.01) -> np.ndarray:
+    from scipy.stats import norm
+
+    x, h = f["features"], int(f["horizon"])
+    n, tau = len(x), 2 * h
+    edges = _knn_edges(x, k, tau)
+    change_points = []
+    if seeded:
+        intervals = _seeded_intervals(n, h)
+        level = alpha / sum(max(1.0, (b - a) / tau) for a, b in intervals)
+        found = [(b - a, r[0], a, b) for a, b in intervals if (r := _crossing_scan(edges, a, b, h)) and norm.sf(r[1]) < level]
+        for _, t, a, b in sorted(found):  # narrowest first; an interval holding a kept change point is spent
+            if not any(a < c < b for c in change_points):
+                change_points.append(t)
+    else:
+        stack = [(0, n)]
+        while stack:
+            a, b = stack.pop()
+            r = _crossing_scan(edges, a, b, h)
+            if r and norm.sf(r[1]) < alpha / max(2.0, (b - a) / tau):
+                change_points.append(r[0])
+                stack += [(a, r[0]), (r[0], b)]
+    path = np.zeros(n, dtype=np.intp)
+    for c in change_points:
+        path[c:] += 1
     return path
 
 
@@ -257,6 +363,11 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     if name in ("learned_only", "embedding_only", "embedding_and_descriptors"):
         g = _feature_block(f, name)
         return _path(g, g["labels"])
+    if name in ("regimes_tau_half", "regimes_tau_2h"):
+        tau = 0.5 * f["horizon"] if name == "regimes_tau_half" else 2.0 * f["horizon"]
+        return _occupancy(dict(f, labels=_path(f, f["labels"])), tau)
+    if name in ("graph_scan", "graph_scan_seeded"):
+        return _graph_scan(f, seeded=name == "graph_scan_seeded")
     if name == "micro_states_occupancy":
         return _occupancy(dict(f, labels=cluster_states(f["features"], 10, 0)[0]))
     raise ValueError(name)
@@ -266,14 +377,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="a few recordings per suite")
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--cache", type=Path, default=None, help="folder that keeps the fits between runs")
+    parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
     args = parser.parse_args(argv)
     items = [(suite, name, x, truth) for suite in SUITES for name, x, truth in load_suite(suite, args.quick)]
-    print(f"[boundaries bench] fitting DeepSegmenter on {len(items)} recordings (twice: default and SuSS windows)", file=sys.stderr)
-    with ProcessPoolExecutor(2) as pool:
-        default = list(pool.map(_fit, [(x, None) for _, _, x, _ in items]))
-        suss = list(pool.map(_fit, [(x, _suss(x)) for _, _, x, _ in items]))
+    print(f"[boundaries bench] fitting DeepSegmenter on {len(items)} recordings (default window, and SuSS's where asked)", file=sys.stderr)
+    default = _cached_fits(items, args.cache, suss=False)
+    suss = _cached_fits(items, args.cache, suss=True) if "suss_window" in args.variants else []
     results: dict[str, Any] = {}
-    for variant in VARIANTS:
+    for variant in args.variants:
         fits = suss if variant == "suss_window" else default
         per_suite: dict[str, dict[str, float]] = {}
         for (suite, _, x, truth), f in zip(items, fits):
