@@ -128,6 +128,16 @@ def test_fit_learns_phase_graph_kinds_and_durations(fitted):
     assert "state 0" in str(graph)
 
 
+def test_the_mean_execution_gives_each_stroke_phase_its_mean_demonstrated_duration(fitted):
+    demos, labels, skill = fitted
+    run = skill.generate()
+    for phase in (0, 2):  # the strokes; the rhythmic phase rounds to whole cycles
+        steps = [np.count_nonzero(lab == phase) for lab in labels]
+        assert skill.durations_[phase].typical == pytest.approx(np.mean(skill.durations_[phase].seconds))
+        # a phase of duration d spans round(d / dt) + 1 samples; neighbours share their boundary sample
+        assert abs(np.count_nonzero(run.phases == phase) - np.mean(steps)) <= 1.5
+
+
 def test_a_state_at_two_places_of_the_task_gets_two_primitives():
     demos, labels = task_demos()
     labels = [np.where(lab == 2, 0, lab) for lab in labels]  # approach and retreat share a state

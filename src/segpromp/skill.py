@@ -110,8 +110,12 @@ class Duration:
 
     @property
     def typical(self) -> float:
-        """The median of the log-normal, ``exp(mean log duration)``."""
-        return float(np.exp(self.log_mean))
+        """The mean demonstrated duration: the length a whole-trajectory ProMP is replayed at.
+
+        Preferred to the log-normal's median, ``exp(mean log duration)``, on the EPFL sets that
+        no target scores (``benchmarks/skill_duration.py``).
+        """
+        return float(np.mean(self.seconds))
 
     def sample(self, rng: np.random.RandomState) -> float:
         """One duration drawn from the log-normal."""
