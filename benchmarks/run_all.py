@@ -24,6 +24,7 @@ BENCHMARKS = {
     "bags": "bags.py",
     "batch": "batch.py",
     "skill": "skill.py",
+    "skill_duration": "skill_duration.py",
     "robot": "robot.py",
 }
 
