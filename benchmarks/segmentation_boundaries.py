@@ -102,7 +102,7 @@ def _fit(args: tuple[np.ndarray, int | None]) -> dict[str, Any]:
 
 
 def _cached_fits(items: list[tuple[str, str, np.ndarray, np.ndarray]], cache: Path | None, suss: bool) -> list[dict[str, Any]]:
-    """Both fits of every recording, from ``cache`` where it has them (then stored there)."""
+    """Every recording's fit (SuSS's window when ``suss``), from ``cache`` where it has it; new fits are stored there."""
     paths = [None if cache is None else cache / f"{suite}-{name}-{'suss' if suss else 'default'}.npz" for suite, name, _, _ in items]
     todo = [i for i, path in enumerate(paths) if path is None or not path.exists()]
     fits: dict[int, dict[str, Any]] = {}
@@ -341,9 +341,16 @@ def _feature_block(f: dict[str, Any], name: str) -> dict[str, Any]:
     return dict(f, features=x, labels=labels)
 
 
+def _current_path(f: dict[str, Any]) -> np.ndarray:
+    """The library's path over the clustering's labels (kept in ``f``: several variants start from it)."""
+    if "current_path" not in f:
+        f["current_path"] = _path(f, f["labels"])
+    return f["current_path"]
+
+
 def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     if name in ("current", "suss_window"):
-        return _path(f, f["labels"])
+        return _current_path(f)
     if name == "penalty_x3":
         return _path(f, f["labels"], penalty=3.0)
     if name == "edges_unscored":
@@ -365,7 +372,7 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         return _path(g, g["labels"])
     if name in ("regimes_tau_half", "regimes_tau_2h"):
         tau = 0.5 * f["horizon"] if name == "regimes_tau_half" else 2.0 * f["horizon"]
-        return _occupancy(dict(f, labels=_path(f, f["labels"])), tau)
+        return _occupancy(dict(f, labels=_current_path(f)), tau)
     if name in ("graph_scan", "graph_scan_seeded"):
         return _graph_scan(f, seeded=name == "graph_scan_seeded")
     if name == "micro_states_occupancy":

@@ -1,9 +1,9 @@
 """Which typical phase duration should ``Skill.generate`` use: the log-normal's median or the mean?
 
 ``Skill.generate(sample=False)`` gives every phase its typical duration. Two estimators are
-defensible: the median of the fitted log-normal, ``exp(mean log d)`` (the library's), and the
-mean duration of the instances (the convention of a whole-trajectory ProMP, which is replayed
-at the demonstrations' mean length). The choice is made on the EPFL sets that no issue scores
+defensible: the median of the fitted log-normal, ``exp(mean log d)`` (the library's until this
+comparison), and the mean duration of the instances (the convention of a whole-trajectory ProMP,
+which is replayed at the demonstrations' mean length; the library's since). The choice is made on the EPFL sets that no issue scores
 (``3D_sink``, ``3D-pick-box``, ``3D-cube-pick``): the rule with the lower median, over those
 sets, of the leave-one-out ratio ``Skill / whole ProMP`` (``skill.py``'s protocol) is the
 better one; a tie keeps the median. The scored sets (``3D_viapoint_*``, ``3D_Cshape_*``) are
@@ -31,7 +31,7 @@ import segpromp.skill  # noqa: E402
 from segpromp.datasets.real import epfl3d_names, load_epfl3d  # noqa: E402
 
 UNSCORED = ("3D_sink", "3D-pick-box", "3D-cube-pick")
-RULES = {"median": lambda d: float(np.exp(np.mean(np.log(d.seconds)))), "mean": lambda d: float(np.mean(d.seconds))}
+RULES = {"median": lambda d: float(np.exp(d.log_mean)), "mean": lambda d: float(np.mean(d.seconds))}
 
 
 def _fold(args: tuple[str, int, str]) -> dict[str, Any]:
