@@ -36,6 +36,12 @@ is kept, and each variant below replaces only what turns them into change points
   into regimes, a segment being any distribution over the states (the occupancy code above applied
   to the path instead of the clustering's labels), with ``τ = h / 2`` (as ``occupancy``) and with the
   library's ``τ = 2 h``: two-level phases (a regime of alternating states is one phase);
+  ``regimes_tau_min_run`` the same with ``τ`` the path's shortest run (one window, ``m`` rows: a path
+  that cannot switch faster than that draws at most one state per ``m`` rows), ``regimes_tau_runs``
+  with ``τ`` the path's mean run length (every run one draw);
+* ``mdl_state_count_pca90``: ``mdl_state_count`` on the features' principal components that explain
+  90 % of their variance (on all 68-92 features, the ``K F`` parameters of the means cost more than
+  the states explain, so BIC keeps one state);
 * ``graph_scan``, ``graph_scan_seeded``: no states at all. The kNN graph of the features (``k = 5``,
   neighbours closer in time than ``τ = 2 h`` windows left out) and Chen & Zhang's (2015) graph-based
   scan: the standardised count of edges crossing each split, against its permutation mean and
@@ -43,9 +49,16 @@ is kept, and each variant below replaces only what turns them into change points
   ``α / (n_segment / τ)`` (α = 0.01, one-sided normal); ``graph_scan_seeded`` scans seeded intervals
   (Kovács et al. 2023, decay √2) and keeps the narrowest significant ones first (Baranowski et al.'s
   NOT), Bonferroni over ``Σ n_interval / τ`` positions;
+* ``feature_period``: the red-noise periodicity test that sets the window, applied once more to the
+  window features themselves (rows as time): where they repeat with a period ``p`` of more than one
+  window, the motion is made of repeated instances longer than the window (the test picked a
+  harmonic), so the features are averaged over ``p`` rows, clustered again, and the current path is
+  taken with ``τ = 2 (h + p)`` and every phase at least ``p`` rows; elsewhere the current path
+  (the test finds such a period in nearly every recording of every suite, phases or not);
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
-  number of states can reach with these features and this path.
+  number of states can reach with these features and this path. The JSON's ``state_counts`` lists,
+  per suite and recording, the relative eigengap's number of states next to this best one.
 
 Prints one JSON document and a Markdown table (covering, found/true change points per suite).
 ``--cache DIR`` keeps every recording's fits there (``.npz``) and reads them back on the next run,
@@ -80,7 +93,7 @@ from segpromp.segmentation.spectral import spectral_state_labels
 VARIANTS = ("current", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
             "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_half", "regimes_tau_2h",
-            "graph_scan", "graph_scan_seeded", "best_state_count")
+            "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "feature_period", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
@@ -348,6 +361,20 @@ def _current_path(f: dict[str, Any]) -> np.ndarray:
     return f["current_path"]
 
 
+def _feature_period(f: dict[str, Any]) -> np.ndarray:
+    from segpromp.segmentation.features import dominant_period
+
+    x, h = f["features"], int(f["horizon"])
+    period = dominant_period([x])
+    if period is None or period <= h:
+        return _current_path(f)
+    p = int(round(period))
+    smooth = standardised_block(uniform_filter1d(x, size=p, axis=0, mode="nearest"))
+    labels = cluster_states(smooth, None, 0)[0]
+    m = max(p, math.ceil(f["window"] / f["stride"]))
+    return boundaries.segment_states([smooth], [labels], 2.0 * (h + p), 1.0, m)[0][0]
+
+
 def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     if name in ("current", "suss_window"):
         return _current_path(f)
@@ -370,11 +397,25 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     if name in ("learned_only", "embedding_only", "embedding_and_descriptors"):
         g = _feature_block(f, name)
         return _path(g, g["labels"])
-    if name in ("regimes_tau_half", "regimes_tau_2h"):
-        tau = 0.5 * f["horizon"] if name == "regimes_tau_half" else 2.0 * f["horizon"]
-        return _occupancy(dict(f, labels=_current_path(f)), tau)
+    if name == "mdl_state_count_pca90":
+        from sklearn.decomposition import PCA
+
+        g = dict(f, features=PCA(n_components=0.9, svd_solver="full").fit_transform(f["features"]))
+        g.pop("path_by_count", None)
+        return min((_state_count_path(g, k) for k in STATE_COUNTS), key=lambda path: _description_length(g, path))
+    if name.startswith("regimes_tau_"):
+        path = _current_path(f)
+        tau = {
+            "regimes_tau_half": 0.5 * f["horizon"],
+            "regimes_tau_2h": 2.0 * f["horizon"],
+            "regimes_tau_min_run": float(max(1, math.ceil(f["window"] / f["stride"]))),
+            "regimes_tau_runs": path.size / (1 + np.count_nonzero(path[1:] != path[:-1])),
+        }[name]
+        return _occupancy(dict(f, labels=path), tau)
     if name in ("graph_scan", "graph_scan_seeded"):
         return _graph_scan(f, seeded=name == "graph_scan_seeded")
+    if name == "feature_period":
+        return _feature_period(f)
     if name == "micro_states_occupancy":
         return _occupancy(dict(f, labels=cluster_states(f["features"], 10, 0)[0]))
     raise ValueError(name)
@@ -392,13 +433,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     default = _cached_fits(items, args.cache, suss=False)
     suss = _cached_fits(items, args.cache, suss=True) if "suss_window" in args.variants else []
     results: dict[str, Any] = {}
+    # the number of states of the library's clustering against the best one, per recording
+    state_counts: dict[str, dict[str, list[int]]] = {}
     for variant in args.variants:
         fits = suss if variant == "suss_window" else default
         per_suite: dict[str, dict[str, float]] = {}
         for (suite, _, x, truth), f in zip(items, fits):
             if variant == "best_state_count":
-                candidates = (_steps(_state_count_path(f, k), x.shape[0], f["stride"]) for k in STATE_COUNTS)
-                found = max(candidates, key=lambda c: covering(truth, c, x.shape[0]))
+                candidates = [_steps(_state_count_path(f, k), x.shape[0], f["stride"]) for k in STATE_COUNTS]
+                scores = [covering(truth, c, x.shape[0]) for c in candidates]
+                found = candidates[int(np.argmax(scores))]
+                counts = state_counts.setdefault(suite, {"relative_eigengap": [], "best": []})
+                counts["relative_eigengap"].append(int(np.max(f["labels"])) + 1)
+                counts["best"].append(list(STATE_COUNTS)[int(np.argmax(scores))])
             else:
                 found = _steps(_variant(variant, f), x.shape[0], f["stride"])
             entry = per_suite.setdefault(suite, {"covering": 0.0, "n": 0, "found": 0, "true": 0})
@@ -408,7 +455,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             entry["true"] += int(np.size(truth))
         results[variant] = {s: {"covering": e["covering"] / e["n"], "found": e["found"], "true": e["true"]} for s, e in per_suite.items()}
         print(f"[boundaries bench] {variant} done", file=sys.stderr)
-    out = emit({"quick": args.quick, "variants": results}, args.out)
+    out = emit({"quick": args.quick, "variants": results, "state_counts": state_counts}, args.out)
     table = ["| variant | " + " | ".join(SUITES) + " |", "|---" * (len(SUITES) + 1) + "|"]
     for variant, suites in results.items():
         table.append(f"| {variant} | " + " | ".join(f"{suites[s]['covering']:.3f} ({suites[s]['found']}/{suites[s]['true']})" for s in SUITES) + " |")
