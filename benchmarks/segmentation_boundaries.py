@@ -58,7 +58,8 @@ is kept, and each variant below replaces only what turns them into change points
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
   number of states can reach with these features and this path. The JSON's ``state_counts`` lists,
-  per suite and recording, the relative eigengap's number of states next to this best one.
+  per suite and recording, the relative eigengap's number of states next to this best one, and the
+  spectrum's ``λ_1 .. λ_3`` that the eigengap read.
 
 Prints one JSON document and a Markdown table (covering, found/true change points per suite).
 ``--cache DIR`` keeps every recording's fits there (``.npz``) and reads them back on the next run,
@@ -322,9 +323,15 @@ def _description_length(f: dict[str, Any], path: np.ndarray) -> float:
     return 0.5 * mahalanobis / tau + 0.5 * n_eff * np.linalg.slogdet(cov)[1] + beta * switches + 0.5 * used.size * dims * math.log(n_eff)
 
 
+def _spectrum(f: dict[str, Any]) -> np.ndarray:
+    """The smallest eigenvalues of the clustering's normalised Laplacian (kept in ``f``)."""
+    if "spectrum" not in f:
+        f["spectrum"] = spectral_state_labels(f["features"], random_state=0, max_landmarks=800, max_states=10)[1]["eigenvalues"]
+    return f["spectrum"]
+
+
 def _absolute_eigengap(f: dict[str, Any]) -> int:
-    _, info = spectral_state_labels(f["features"], random_state=0, max_landmarks=800, max_states=10)  # only the spectrum
-    return int(np.argmax(np.diff(info["eigenvalues"])[1:])) + 2
+    return int(np.argmax(np.diff(_spectrum(f))[1:])) + 2
 
 
 def _prediction_strength(f: dict[str, Any], n_states: int, threshold: float = 0.8) -> bool:
@@ -443,9 +450,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 candidates = [_steps(_state_count_path(f, k), x.shape[0], f["stride"]) for k in STATE_COUNTS]
                 scores = [covering(truth, c, x.shape[0]) for c in candidates]
                 found = candidates[int(np.argmax(scores))]
-                counts = state_counts.setdefault(suite, {"relative_eigengap": [], "best": []})
+                counts = state_counts.setdefault(suite, {"relative_eigengap": [], "best": [], "lambda_1_to_3": []})
                 counts["relative_eigengap"].append(int(np.max(f["labels"])) + 1)
                 counts["best"].append(list(STATE_COUNTS)[int(np.argmax(scores))])
+                counts["lambda_1_to_3"].append([round(float(v), 5) for v in _spectrum(f)[1:4]])
             else:
                 found = _steps(_variant(variant, f), x.shape[0], f["stride"])
             entry = per_suite.setdefault(suite, {"covering": 0.0, "n": 0, "found": 0, "true": 0})
