@@ -109,7 +109,8 @@ class DeepSegmenter(BaseSegmenter):
         Torch device for training and inference, e.g. ``"cpu"`` or ``"cuda"`` (falls back
         to the CPU with a warning when CUDA is not available).
     verbose : bool
-        Show a progress bar on stderr while training (only when stderr is a terminal).
+        Show the training's progress on stderr: a live bar on a terminal, otherwise (a log)
+        one plain line per tenth of the epochs; nothing when False.
     random_state : None, int or RandomState
         Seeds the subsampling, the networks' initialisation and the clustering; torch's
         global random state is left as it was.
