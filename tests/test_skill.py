@@ -307,6 +307,17 @@ def test_default_segmenter_finds_the_task(fitted):
     np.testing.assert_allclose(run.trajectory[0], demos[0][0], atol=1e-6)
 
 
+def test_a_skill_learned_as_the_cli_and_batch_do_trains_quietly_unless_asked(capsys):
+    pytest.importorskip("torch")
+    from segpromp.batch import learn_skill
+
+    demos, _ = task_demos()
+    learn_skill(demos, None, {"seed": 0, "structure": "phases"})  # a batch task: no verbose setting
+    assert capsys.readouterr().err == ""
+    learn_skill(demos, None, {"seed": 0, "structure": "phases", "verbose": True})  # `segpromp skill learn`
+    assert "DeepSegmenter autoencoder" in capsys.readouterr().err
+
+
 # -------------------------------------------------------------------------------- CLI
 def test_cli_skill_learn_generate_plot(tmp_path, capsys):
     from segpromp.io import read_trajectory, write_trajectory

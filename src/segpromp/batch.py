@@ -142,16 +142,17 @@ def learn_skill(demos: list[Any], times: Any, settings: dict[str, Any], contexts
     """Fit a :class:`~segpromp.skill.Skill`: what ``segpromp skill learn`` and a batch skill task do.
 
     ``settings``: ``method`` (``"deep"``, the default, or ``"spectral"``), ``seed``,
-    ``quaternion_dims``, ``quaternion_order``, ``structure`` (default ``"auto"``).
+    ``quaternion_dims``, ``quaternion_order``, ``structure`` (default ``"auto"``),
+    ``verbose`` (the deep segmenter's training progress; default False).
     """
+    from . import segmentation
     from .skill import Skill
 
     seed = settings.get("seed", 0)
-    segmenter = None
     if settings.get("method", "deep") == "spectral":
-        from .segmentation import SpectralSegmenter
-
-        segmenter = SpectralSegmenter(random_state=seed)
+        segmenter = segmentation.SpectralSegmenter(random_state=seed)
+    else:
+        segmenter = segmentation.DeepSegmenter(random_state=seed, verbose=bool(settings.get("verbose")))
     skill = Skill(segmenter=segmenter, quaternion_dims=settings.get("quaternion_dims"),
                   quaternion_order=settings.get("quaternion_order", "xyzw"), structure=settings.get("structure", "auto"),
                   random_state=seed)

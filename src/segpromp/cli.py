@@ -250,7 +250,7 @@ def _cmd_skill_learn(args: argparse.Namespace) -> int:
         if contexts.shape[0] != len(demos):
             raise UsageError(f"segpromp skill learn: --contexts has {contexts.shape[0]} row(s) for {len(demos)} demonstration file(s)")
     settings = {"method": args.method, "seed": args.seed, "quaternion_dims": args.quaternion_dims, "quaternion_order": args.quaternion_order,
-                "structure": args.structure}
+                "structure": args.structure, "verbose": True}
     skill = learn_skill(demos, times, settings, contexts)
     skill.save(args.out)
     print(skill.phase_order_)

@@ -78,18 +78,21 @@ def lasa_conditioning(shape: str = "GShape") -> tuple[dict[str, Any], Any]:
     return summary, figure
 
 
-def grating_skill(seed: int = 0) -> tuple[dict[str, Any], Any]:
+def grating_skill(seed: int = 0, verbose: bool = True) -> tuple[dict[str, Any], Any]:
     """A skill learned from 11 KUKA grating demonstrations (labels unused), run from the 12th demo's start.
 
-    Raises :class:`~segpromp.exceptions.DataFileError` when the grating data are not installed.
+    ``verbose`` shows the segmenter's training progress. Raises
+    :class:`~segpromp.exceptions.DataFileError` when the grating data are not installed.
     """
     from .datasets.real import load_grating
+    from .segmentation import DeepSegmenter
     from .skill import Skill
 
     data = load_grating()
     train, held_out = data.demos[1:], data.demos[0]
     start = time.perf_counter()
-    skill = Skill(quaternion_dims=(3, 4, 5, 6), random_state=seed).fit(train)
+    segmenter = DeepSegmenter(random_state=seed, verbose=verbose)
+    skill = Skill(segmenter=segmenter, quaternion_dims=(3, 4, 5, 6), random_state=seed).fit(train)
     seconds = time.perf_counter() - start
     run = skill.generate(start=held_out[0])
     summary = {
@@ -173,7 +176,7 @@ def run_paper_experiment(out_dir: str | Path = "results/demo", seed: int = 0, ve
 
     stages.step("beyond the paper: a skill of phase primitives learned from the unlabeled grating demonstrations")
     try:
-        skill_summary, skill_figure = grating_skill(seed)
+        skill_summary, skill_figure = grating_skill(seed, verbose)
     except (ImportError, DataFileError) as exc:
         skill_summary, skill_figure = {"skipped": str(exc)}, None
 
