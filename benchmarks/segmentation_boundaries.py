@@ -94,7 +94,8 @@ from segpromp.segmentation.spectral import spectral_state_labels
 VARIANTS = ("current", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
             "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_half", "regimes_tau_2h",
-            "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "feature_period", "best_state_count")
+            "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded",
+            "feature_period", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
@@ -146,8 +147,13 @@ def _steps(path: np.ndarray, n: int, stride: int) -> np.ndarray:
     return np.flatnonzero(labels[1:] != labels[:-1]) + 1
 
 
+def _min_run(f: dict[str, Any]) -> int:
+    """The shortest phase the library allows, in rows: one window."""
+    return max(1, math.ceil(f["window"] / f["stride"]))
+
+
 def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, unscored: int = 0) -> np.ndarray:
-    m = max(1, math.ceil(f["window"] / f["stride"]))
+    m = _min_run(f)
     tau = 2.0 * f["horizon"]
     if not unscored:
         return boundaries.segment_states([f["features"]], [labels], tau, penalty, m)[0][0]
@@ -192,7 +198,7 @@ def _occupancy(f: dict[str, Any], tau: float | None = None) -> np.ndarray:
     z = np.asarray(f["labels"])
     n, k = z.size, int(z.max()) + 1
     tau = 0.5 * f["horizon"] if tau is None else tau
-    m = max(1, math.ceil(f["window"] / f["stride"]))
+    m = _min_run(f)
     counts = np.concatenate([np.zeros((1, k)), np.cumsum(np.eye(k)[z], axis=0)])
     candidates = np.concatenate([[0], np.flatnonzero(z[1:] != z[:-1]) + 1, [n]])
     beta = math.log(max(2.0, n / tau))
@@ -338,7 +344,7 @@ def _prediction_strength(f: dict[str, Any], n_states: int, threshold: float = 0.
     from sklearn.neighbors import NearestNeighbors
 
     x = f["features"]
-    block = (np.arange(len(x)) // max(1, math.ceil(f["window"] / f["stride"]))) % 2
+    block = (np.arange(len(x)) // _min_run(f)) % 2
     halves = [x[block == 0], x[block == 1]]
     labels = [spectral_state_labels(h, n_states=n_states, random_state=0, max_landmarks=400, max_states=10)[0] for h in halves]
     strength = 0.0
@@ -378,7 +384,7 @@ def _feature_period(f: dict[str, Any]) -> np.ndarray:
     p = int(round(period))
     smooth = standardised_block(uniform_filter1d(x, size=p, axis=0, mode="nearest"))
     labels = cluster_states(smooth, None, 0)[0]
-    m = max(p, math.ceil(f["window"] / f["stride"]))
+    m = max(p, _min_run(f))
     return boundaries.segment_states([smooth], [labels], 2.0 * (h + p), 1.0, m)[0][0]
 
 
@@ -415,7 +421,7 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         tau = {
             "regimes_tau_half": 0.5 * f["horizon"],
             "regimes_tau_2h": 2.0 * f["horizon"],
-            "regimes_tau_min_run": float(max(1, math.ceil(f["window"] / f["stride"]))),
+            "regimes_tau_min_run": float(_min_run(f)),
             "regimes_tau_runs": path.size / (1 + np.count_nonzero(path[1:] != path[:-1])),
         }[name]
         return _occupancy(dict(f, labels=path), tau)
@@ -448,11 +454,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for (suite, _, x, truth), f in zip(items, fits):
             if variant == "best_state_count":
                 candidates = [_steps(_state_count_path(f, k), x.shape[0], f["stride"]) for k in STATE_COUNTS]
-                scores = [covering(truth, c, x.shape[0]) for c in candidates]
-                found = candidates[int(np.argmax(scores))]
+                best = int(np.argmax([covering(truth, c, x.shape[0]) for c in candidates]))
+                found = candidates[best]
                 counts = state_counts.setdefault(suite, {"relative_eigengap": [], "best": [], "lambda_1_to_3": []})
                 counts["relative_eigengap"].append(int(np.max(f["labels"])) + 1)
-                counts["best"].append(list(STATE_COUNTS)[int(np.argmax(scores))])
+                counts["best"].append(STATE_COUNTS[best])
                 counts["lambda_1_to_3"].append([round(float(v), 5) for v in _spectrum(f)[1:4]])
             else:
                 found = _steps(_variant(variant, f), x.shape[0], f["stride"])

@@ -84,15 +84,13 @@ def grating_skill(seed: int = 0, verbose: bool = True) -> tuple[dict[str, Any], 
     ``verbose`` shows the segmenter's training progress. Raises
     :class:`~segpromp.exceptions.DataFileError` when the grating data are not installed.
     """
+    from .batch import learn_skill
     from .datasets.real import load_grating
-    from .segmentation import DeepSegmenter
-    from .skill import Skill
 
     data = load_grating()
     train, held_out = data.demos[1:], data.demos[0]
     start = time.perf_counter()
-    segmenter = DeepSegmenter(random_state=seed, verbose=verbose)
-    skill = Skill(segmenter=segmenter, quaternion_dims=(3, 4, 5, 6), random_state=seed).fit(train)
+    skill = learn_skill(train, None, {"seed": seed, "quaternion_dims": (3, 4, 5, 6), "verbose": verbose})
     seconds = time.perf_counter() - start
     run = skill.generate(start=held_out[0])
     summary = {
