@@ -48,7 +48,12 @@ is kept, and each variant below replaces only what turns them into change points
   variance. ``graph_scan`` splits by binary segmentation while the best split of a segment clears
   ``α / (n_segment / τ)`` (α = 0.01, one-sided normal); ``graph_scan_seeded`` scans seeded intervals
   (Kovács et al. 2023, decay √2) and keeps the narrowest significant ones first (Baranowski et al.'s
-  NOT), Bonferroni over ``Σ n_interval / τ`` positions;
+  NOT), Bonferroni over ``Σ n_interval / τ`` positions; ``graph_scan_lag_null`` the seeded scan against
+  another null, one that holds for a drifting stroke (whose kNN edges link rows close in time, so that
+  every split of it has few crossing edges under the permutation null): edges keep their time lags and
+  are placed uniformly in time, so an edge of lag ``d`` crosses split ``t`` of ``n`` rows with probability
+  ``min(t, d, n − t, n − d) / (n − d)``; the crossing count is scored against the sum of these (mean) and
+  of their binomial variances, edges taken as independent;
 * ``feature_period``: the red-noise periodicity test that sets the window, applied once more to the
   window features themselves (rows as time): where they repeat with a period ``p`` of more than one
   window, the motion is made of repeated instances longer than the window (the test picked a
@@ -94,7 +99,7 @@ from segpromp.segmentation.spectral import spectral_state_labels
 VARIANTS = ("current", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
             "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_half", "regimes_tau_2h",
-            "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded",
+            "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null",
             "feature_period", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
@@ -239,24 +244,34 @@ def _knn_edges(x: np.ndarray, k: int, exclusion: int) -> np.ndarray:
     return np.unique(np.sort(pairs, axis=1), axis=0)
 
 
-def _crossing_scan(edges: np.ndarray, a: int, b: int, m: int) -> tuple[int, float] | None:
-    """Best split of ``[a, b)`` by Chen & Zhang's standardised crossing count ``(E R − R) / sd R`` (their Lemma 2.1)."""
+def _crossing_scan(edges: np.ndarray, a: int, b: int, m: int, lag_null: bool = False) -> tuple[int, float] | None:
+    """Best split of ``[a, b)`` by Chen & Zhang's standardised crossing count ``(E R − R) / sd R`` (their Lemma 2.1).
+
+    ``lag_null``: ``E R`` and ``sd R`` of edges that keep their time lags and are placed uniformly in time.
+    """
     sub = edges[(edges[:, 0] >= a) & (edges[:, 1] < b)] - a
     n, n_edges = b - a, len(sub)
     if n_edges < 2 or n < max(4, 2 * m):
         return None
-    degree = np.bincount(sub.ravel(), minlength=n).astype(np.float64)
     delta = np.zeros(n + 1)
     np.add.at(delta, sub[:, 0] + 1, 1.0)
     np.add.at(delta, sub[:, 1] + 1, -1.0)
     crossing = np.cumsum(delta)[:n]  # edges i < t <= j, left part [0, t)
     t = np.arange(n, dtype=np.float64)
-    p1 = 2 * t * (n - t) / (n * (n - 1))
-    p2 = 4 * t * (t - 1) * (n - t) * (n - t - 1) / (n * (n - 1) * (n - 2) * (n - 3))
-    var = p2 * n_edges + (0.5 * p1 - p2) * np.sum(degree**2) + (p2 - p1**2) * n_edges**2
+    if lag_null:
+        lags, counts = np.unique(sub[:, 1] - sub[:, 0], return_counts=True)
+        d = lags[None, :].astype(np.float64)
+        p = np.clip(np.minimum(np.minimum(t[:, None], d), np.minimum(n - t[:, None], n - d)) / np.maximum(n - d, 1.0), 0.0, 1.0)
+        expected, var = p @ counts, (p * (1.0 - p)) @ counts
+    else:
+        degree = np.bincount(sub.ravel(), minlength=n).astype(np.float64)
+        p1 = 2 * t * (n - t) / (n * (n - 1))
+        p2 = 4 * t * (t - 1) * (n - t) * (n - t - 1) / (n * (n - 1) * (n - 2) * (n - 3))
+        expected = p1 * n_edges
+        var = p2 * n_edges + (0.5 * p1 - p2) * np.sum(degree**2) + (p2 - p1**2) * n_edges**2
     z = np.full(n, -np.inf)
     ok = (t >= m) & (t <= n - m) & (var > 0)
-    z[ok] = (p1[ok] * n_edges - crossing[ok]) / np.sqrt(var[ok])
+    z[ok] = (expected[ok] - crossing[ok]) / np.sqrt(var[ok])
     best = int(np.argmax(z))
     return (a + best, float(z[best])) if np.isfinite(z[best]) else None
 
@@ -271,7 +286,7 @@ def _seeded_intervals(n: int, m: int, decay: float = math.sqrt(2.0)) -> list[tup
     return sorted(intervals)
 
 
-def _graph_scan(f: dict[str, Any], seeded: bool, k: int = 5, alpha: float = 0.01) -> np.ndarray:
+def _graph_scan(f: dict[str, Any], seeded: bool, k: int = 5, alpha: float = 0.01, lag_null: bool = False) -> np.ndarray:
     from scipy.stats import norm
 
     x, h = f["features"], int(f["horizon"])
@@ -281,7 +296,7 @@ def _graph_scan(f: dict[str, Any], seeded: bool, k: int = 5, alpha: float = 0.01
     if seeded:
         intervals = _seeded_intervals(n, h)
         level = alpha / sum(max(1.0, (b - a) / tau) for a, b in intervals)
-        found = [(b - a, r[0], a, b) for a, b in intervals if (r := _crossing_scan(edges, a, b, h)) and norm.sf(r[1]) < level]
+        found = [(b - a, r[0], a, b) for a, b in intervals if (r := _crossing_scan(edges, a, b, h, lag_null)) and norm.sf(r[1]) < level]
         for _, t, a, b in sorted(found):  # narrowest first; an interval holding a kept change point is spent
             if not any(a < c < b for c in change_points):
                 change_points.append(t)
@@ -425,8 +440,8 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
             "regimes_tau_runs": path.size / (1 + np.count_nonzero(path[1:] != path[:-1])),
         }[name]
         return _occupancy(dict(f, labels=path), tau)
-    if name in ("graph_scan", "graph_scan_seeded"):
-        return _graph_scan(f, seeded=name == "graph_scan_seeded")
+    if name in ("graph_scan", "graph_scan_seeded", "graph_scan_lag_null"):
+        return _graph_scan(f, seeded=name != "graph_scan", lag_null=name == "graph_scan_lag_null")
     if name == "feature_period":
         return _feature_period(f)
     if name == "micro_states_occupancy":
