@@ -38,7 +38,9 @@ is kept, and each variant below replaces only what turns them into change points
   library's ``τ = 2 h``: two-level phases (a regime of alternating states is one phase);
   ``regimes_tau_min_run`` the same with ``τ`` the path's shortest run (one window, ``m`` rows: a path
   that cannot switch faster than that draws at most one state per ``m`` rows), ``regimes_tau_runs``
-  with ``τ`` the path's mean run length (every run one draw);
+  with ``τ`` the path's mean run length (every run one draw). The JSON's ``regime_tau_leave_one_suite_out``
+  chooses among no regimes (``current``), ``h / 2``, one window and ``2 h`` for each suite by the mean
+  covering on the other four suites, and gives the chosen one's covering on the suite left out;
 * ``mdl_state_count_pca90``: ``mdl_state_count`` on the features' principal components that explain
   90 % of their variance (on all 68-92 features, the ``K F`` parameters of the means cost more than
   the states explain, so BIC keeps one state);
@@ -449,6 +451,21 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     raise ValueError(name)
 
 
+REGIME_TAUS = ("current", "regimes_tau_half", "regimes_tau_min_run", "regimes_tau_2h")
+
+
+def _leave_one_suite_out(results: dict[str, Any], candidates: tuple[str, ...]) -> dict[str, Any]:
+    """For each suite, the candidate with the best mean covering on the other suites, and its covering there."""
+    if not all(c in results for c in candidates):
+        return {}
+    chosen = {}
+    for left_out in SUITES:
+        others = [s for s in SUITES if s != left_out]
+        best = max(candidates, key=lambda c: np.mean([results[c][s]["covering"] for s in others]))
+        chosen[left_out] = {"chosen": best, "covering": results[best][left_out]["covering"]}
+    return chosen
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="a few recordings per suite")
@@ -484,7 +501,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             entry["true"] += int(np.size(truth))
         results[variant] = {s: {"covering": e["covering"] / e["n"], "found": e["found"], "true": e["true"]} for s, e in per_suite.items()}
         print(f"[boundaries bench] {variant} done", file=sys.stderr)
-    out = emit({"quick": args.quick, "variants": results, "state_counts": state_counts}, args.out)
+    out = emit({"quick": args.quick, "variants": results, "state_counts": state_counts,
+                "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS)}, args.out)
     table = ["| variant | " + " | ".join(SUITES) + " |", "|---" * (len(SUITES) + 1) + "|"]
     for variant, suites in results.items():
         table.append(f"| {variant} | " + " | ".join(f"{suites[s]['covering']:.3f} ({suites[s]['found']}/{suites[s]['true']})" for s in SUITES) + " |")
