@@ -16,7 +16,9 @@ oracle is the same ``Skill`` with the true phase labels as its segmentation. Als
 - ``fit`` seconds on 11 demos.
 
 EPFL 3-D sets (``3D_viapoint_*``, ``3D_Cshape_*``, positions only, no labels): the same
-leave-one-out comparison of ``Skill`` and a whole-trajectory ProMP (30 bases).
+leave-one-out comparison of ``Skill`` and a whole-trajectory ProMP (30 bases): the ratio of the
+median errors, of the mean errors, the folds where the Skill is better, and a one-sided paired
+Wilcoxon test of "the Skill's errors are larger".
 """
 
 from __future__ import annotations
@@ -144,6 +146,9 @@ def epfl(max_folds: int | None, structure: str = "auto") -> dict:
             "median_whole_promp_m": float(np.median(whole)),
             "median_skill_m": float(np.median(skill_err)),
             "ratio_skill_to_whole": float(np.median(skill_err) / np.median(whole)),
+            "mean_ratio_skill_to_whole": float(np.mean(skill_err) / np.mean(whole)),
+            # strictly better: a Skill of one primitive can equal the ProMP up to rounding
+            "folds_skill_better": int(np.count_nonzero(np.array(skill_err) < np.array(whole) * (1.0 - 1e-9))),
             # one-sided paired test of "the Skill's error is larger", fold by fold
             "wilcoxon_p_skill_worse": float(wilcoxon(skill_err, whole, alternative="greater").pvalue),
             "phases_per_skill_median": float(np.median(kinds)),
