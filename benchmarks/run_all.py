@@ -20,6 +20,7 @@ BENCHMARKS = {
     "segmentation_paper": "segmentation_paper.py",
     "segmentation": "segmentation.py",
     "segmentation_boundaries": "segmentation_boundaries.py",
+    "segmentation_short_demos": "segmentation_short_demos.py",
     "context_adapt": "context_adapt.py",
     "bags": "bags.py",
     "batch": "batch.py",

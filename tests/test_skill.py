@@ -36,33 +36,9 @@ def _min_jerk(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
 
 def task_demos(n_demos: int = 6, seed: int = 0, quaternions: bool = False, contexts: bool = False, amplitude: float = 0.03,
                spread: float = 0.1):
-    """Reach → grate (an oscillation along x of ``amplitude``, in a random phase, where x varies by ±``spread``) → retreat.
-
-    Labels 0, 1, 2 for the three phases.
-    """
-    rng = np.random.RandomState(seed)
-    demos, labels, ctx = [], [], []
-    for _ in range(n_demos):
-        c = rng.uniform(-spread, spread)
-        start = np.array([0.0, 0.0, 0.5]) + rng.normal(0, 0.01, 3)
-        work = np.array([0.4 + c, 0.1, 0.1]) + rng.normal(0, 0.005, 3)
-        reach = _min_jerk(start, work, 120 + rng.randint(-10, 10))
-        n_grate, period = 400 + rng.randint(-30, 30), 40.0 * rng.uniform(0.95, 1.05)
-        tau = np.arange(n_grate)
-        envelope = np.minimum(1.0, tau / 20.0) * np.minimum(1.0, (n_grate - 1 - tau) / 20.0)
-        grate = work + np.outer(amplitude * envelope * np.sin(2 * np.pi * tau / period + rng.uniform(0, 2 * np.pi)), [1.0, 0.3, 0.0])
-        grate[:, 2] -= np.linspace(0.0, 0.02, n_grate)
-        retreat = _min_jerk(grate[-1], np.array([0.0, 0.2, 0.4]), 90 + rng.randint(-10, 10))
-        y = np.vstack([reach, grate, retreat]) + rng.normal(0, 1e-4, (len(reach) + n_grate + len(retreat), 3))
-        lab = np.repeat([0, 1, 2], [len(reach), n_grate, len(retreat)])
-        if quaternions:
-            angles = np.linspace(0.0, 0.6, len(y)) + rng.normal(0, 0.01)
-            quat = Rotation.from_rotvec(np.outer(angles, [0.0, 0.0, 1.0])).as_quat()
-            y = np.hstack([y, quat])
-        demos.append(y)
-        labels.append(lab)
-        ctx.append([c])
-    return (demos, labels, np.array(ctx)) if contexts else (demos, labels)
+    """Reach → grate → retreat (:func:`segpromp.datasets.grating_task`); labels 0, 1, 2 for the three phases."""
+    data = sp.datasets.grating_task(n_demos, amplitude, spread, quaternions, random_state=seed)
+    return (data.demos, data.labels, data.contexts) if contexts else (data.demos, data.labels)
 
 
 def amplitude(xyz: np.ndarray) -> float:

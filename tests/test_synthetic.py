@@ -98,3 +98,36 @@ def test_synthetic_task_bad_parameters() -> None:
         synthetic_task(period_range=(50.0,))
     with pytest.raises(ValidationError, match="n_states"):
         synthetic_task(n_states=1)
+
+
+@given(st.integers(0, 2**31 - 1), st.booleans())
+def test_grating_task_phases_durations_and_contexts(seed: int, quaternions: bool) -> None:
+    data = sp.datasets.grating_task(n_demos=3, spread=0.1, quaternions=quaternions, random_state=seed)
+    assert len(data.demos) == len(data.labels) == 3 and data.contexts.shape == (3, 1)
+    for y, lab, (c,) in zip(data.demos, data.labels, data.contexts):
+        assert y.shape == (lab.size, 7 if quaternions else 3)
+        durations = np.bincount(lab)
+        assert np.all(np.diff(lab) >= 0) and durations.size == 3  # reach, grate, retreat, in that order
+        assert 110 <= durations[0] <= 129 and 370 <= durations[1] <= 429 and 80 <= durations[2] <= 99
+        assert abs(c) <= 0.1 and abs(y[lab == 1, 0].mean() - (0.4 + c)) < 0.02  # the grating happens at the context's x
+        assert np.linalg.norm(np.diff(y[:, :3], axis=0), axis=1).max() < 0.02  # continuous: no jump between phases
+        np.testing.assert_allclose(y[-1, :3], [0.0, 0.2, 0.4], atol=1e-3)
+        if quaternions:
+            np.testing.assert_allclose(np.linalg.norm(y[:, 3:], axis=1), 1.0, atol=1e-12)
+
+
+def test_grating_task_oscillates_with_the_amplitude_asked_for() -> None:
+    from scipy.ndimage import uniform_filter1d
+
+    for amplitude in (0.01, 0.05):
+        data = sp.datasets.grating_task(n_demos=2, amplitude=amplitude, random_state=0)
+        x = data.demos[0][data.labels[0] == 1, 0]
+        residual = x - uniform_filter1d(x, 41, mode="nearest")  # one period (38-42 steps) averaged out
+        assert np.std(residual[40:-40]) == pytest.approx(amplitude / np.sqrt(2), rel=0.15)
+
+
+def test_grating_task_bad_parameters() -> None:
+    with pytest.raises(ValidationError, match="n_demos"):
+        sp.datasets.grating_task(n_demos=0)
+    with pytest.raises(ValidationError, match="amplitude"):
+        sp.datasets.grating_task(amplitude=-1.0)

@@ -10,7 +10,7 @@ import numpy as np
 from .._validation import check_int, check_random_state, check_real
 from ..exceptions import ValidationError
 
-__all__ = ["GroundTruth", "TaskTruth", "paper_trajectory", "synthetic_task", "STATE_KINDS"]
+__all__ = ["GroundTruth", "TaskTruth", "DemoSet", "paper_trajectory", "synthetic_task", "grating_task", "STATE_KINDS"]
 
 #: the kinds of motion a state of :func:`synthetic_task` can be, in the order they are dealt
 STATE_KINDS = ("reach", "oscillation", "hold", "circle")
@@ -254,3 +254,91 @@ def synthetic_task(
     change_points = np.array([s for s, _, _ in segments[1:]], dtype=np.intp)
     periods = [p["period"] if kind in ("oscillation", "circle") else float("nan") for kind, p in zip(kinds, params)]
     return y, TaskTruth(clean, change_points, labels, segments, kinds, periods)
+
+
+@dataclass(frozen=True)
+class DemoSet:
+    """Demonstrations of one task with the phase of every step.
+
+    Attributes
+    ----------
+    demos : list of ndarray, each (T_i, D)
+    labels : list of ndarray of int, each (T_i,)
+        The phase of every step, numbered in the order the task runs through them.
+    contexts : ndarray of shape (n_demos, n_context)
+        What varied from one demonstration to the next.
+    """
+
+    demos: list[np.ndarray]
+    labels: list[np.ndarray] = field(repr=False)
+    contexts: np.ndarray = field(repr=False)
+
+
+def grating_task(
+    n_demos: int = 6,
+    amplitude: float = 0.03,
+    spread: float = 0.1,
+    quaternions: bool = False,
+    random_state: Any = None,
+) -> DemoSet:
+    """Short demonstrations of reach → grate → retreat, a synthetic kin of the KUKA grating demos.
+
+    Each demonstration (about 600 steps, positions in metres) reaches with a minimum-jerk
+    move (110–129 steps) from near ``(0, 0, 0.5)`` to a work point whose ``x`` is
+    ``0.4 + c``, ``c ~ U(-spread, spread)`` (the context); grates for 370–429 steps, an
+    oscillation of ``amplitude`` along ``(1, 0.3, 0)`` with a period of 38–42 steps, in a
+    random phase, faded in and out over 20 steps, while sinking 2 cm; and retreats with a
+    minimum-jerk move (80–99 steps) to ``(0, 0.2, 0.4)``. Gaussian noise of 0.1 mm is added.
+    The oscillation is small against the strokes, and each phase lasts only a few of its
+    own time scales: the kind of short demonstration a kinesthetic-teaching session records.
+
+    Parameters
+    ----------
+    n_demos : int
+        Number of demonstrations.
+    amplitude : float
+        Amplitude of the grating oscillation, in metres.
+    spread : float
+        Half-range of the work point's ``x`` offset ``c``, in metres.
+    quaternions : bool
+        Append an orientation, a unit quaternion ``xyzw`` turning about ``z`` by 0 to 0.6 rad
+        over the demonstration (plus a small random offset): ``D = 7`` instead of 3.
+    random_state : None, int or RandomState
+
+    Returns
+    -------
+    DemoSet
+        Labels 0 (reach), 1 (grate), 2 (retreat); ``contexts`` holds each demonstration's ``c``.
+    """
+    n_demos = check_int(n_demos, "n_demos", minimum=1)
+    amplitude = check_real(amplitude, "amplitude", minimum=0.0)
+    spread = check_real(spread, "spread", minimum=0.0)
+    rng = check_random_state(random_state)
+
+    def stroke(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+        return a + (b - a) * _minimum_jerk(n)[:, None]
+
+    demos, labels, contexts = [], [], []
+    for _ in range(n_demos):
+        c = rng.uniform(-spread, spread)
+        start = np.array([0.0, 0.0, 0.5]) + rng.normal(0, 0.01, 3)
+        work = np.array([0.4 + c, 0.1, 0.1]) + rng.normal(0, 0.005, 3)
+        reach = stroke(start, work, 120 + rng.randint(-10, 10))
+        n_grate, period = 400 + rng.randint(-30, 30), 40.0 * rng.uniform(0.95, 1.05)
+        tau = np.arange(n_grate)
+        envelope = np.minimum(1.0, tau / 20.0) * np.minimum(1.0, (n_grate - 1 - tau) / 20.0)
+        wave = amplitude * envelope * np.sin(2 * np.pi * tau / period + rng.uniform(0, 2 * np.pi))
+        grate = work + np.outer(wave, [1.0, 0.3, 0.0])
+        grate[:, 2] -= np.linspace(0.0, 0.02, n_grate)
+        retreat = stroke(grate[-1], np.array([0.0, 0.2, 0.4]), 90 + rng.randint(-10, 10))
+        y = np.vstack([reach, grate, retreat])
+        y = y + rng.normal(0, 1e-4, y.shape)
+        if quaternions:
+            from scipy.spatial.transform import Rotation
+
+            angles = np.linspace(0.0, 0.6, len(y)) + rng.normal(0, 0.01)
+            y = np.hstack([y, Rotation.from_rotvec(np.outer(angles, [0.0, 0.0, 1.0])).as_quat()])
+        demos.append(y)
+        labels.append(np.repeat([0, 1, 2], [len(reach), n_grate, len(retreat)]))
+        contexts.append([c])
+    return DemoSet(demos, labels, np.array(contexts))
