@@ -30,3 +30,11 @@ def emit(result: dict[str, Any], out: Path | None) -> dict[str, Any]:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text)
     return result
+
+
+def emit_table(rows: list[str], out: Path | None) -> None:
+    """Print a Markdown table and, if ``out`` (the JSON's path) is given, write it next to it as ``.md``."""
+    text = "\n".join(rows)
+    print(text)
+    if out:
+        out.with_suffix(".md").write_text(text + "\n")

@@ -90,7 +90,7 @@ from scipy.special import gammaln
 from scipy.stats import chi2
 
 import segpromp as sp
-from _common import emit
+from _common import emit, emit_table
 from segmentation import SUITES, load_suite
 from segpromp.segmentation import boundaries
 from segpromp.segmentation.deep import cluster_states
@@ -506,9 +506,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     table = ["| variant | " + " | ".join(SUITES) + " |", "|---" * (len(SUITES) + 1) + "|"]
     for variant, suites in results.items():
         table.append(f"| {variant} | " + " | ".join(f"{suites[s]['covering']:.3f} ({suites[s]['found']}/{suites[s]['true']})" for s in SUITES) + " |")
-    print("\n".join(table))
-    if args.out:
-        args.out.with_suffix(".md").write_text("\n".join(table) + "\n")
+    emit_table(table, args.out)
     return out
 
 

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 import segpromp as sp
-from _common import emit
+from _common import emit, emit_table
 from segpromp.segmentation.metrics import covering, f1_score
 
 WINDOWS = (None, 40, 8)  # the library's choice, the grating's period, the shortest window
@@ -75,9 +75,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     table = ["| DeepSegmenter | covering | F1 | found/true | window used |", "|---|---|---|---|---|"]
     for name, r in results.items():
         table.append(f"| {name} | {r['covering']:.3f} | {r['f1']:.3f} | {r['found']}/{r['true']} | {r['windows'][0]}-{r['windows'][1]} |")
-    print("\n".join(table))
-    if args.out:
-        args.out.with_suffix(".md").write_text("\n".join(table) + "\n")
+    emit_table(table, args.out)
     return out
 
 
