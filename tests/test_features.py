@@ -29,6 +29,27 @@ def test_no_period_in_noise_or_a_smooth_motion() -> None:
     assert dominant_period([np.zeros((500, 2))]) is None
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(300, 3000), st.integers(0, 10_000))
+def test_no_period_in_one_smooth_reach(n: int, seed: int) -> None:
+    # the Fourier transform joins the reach's end to its start with a jump; untapered, that jump's
+    # leakage (and the reach's own low-frequency power) passed for a period at the reach's time scale
+    rng = np.random.default_rng(seed)
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    a, b = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+    y = a + (b - a) * (10 * s**3 - 15 * s**4 + 6 * s**5) + rng.normal(0, 1e-3, (n, 3))
+    assert dominant_period([y]) is None
+
+
+def test_the_strokes_of_short_demonstrations_are_not_a_period() -> None:
+    import segpromp as sp
+
+    # reach (110-129 steps), a 3 cm grating of period 38-42, retreat: the strokes' scale (~150) is no period
+    for demo in sp.datasets.grating_task(random_state=0).demos:
+        period = dominant_period([demo])
+        assert period is None or 34 <= period <= 46
+
+
 def test_dominant_period_does_not_depend_on_the_recording_length() -> None:
     rng = np.random.default_rng(1)
     t = np.arange(40000)

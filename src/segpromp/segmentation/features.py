@@ -40,14 +40,21 @@ _RESAMPLED = 24  # points per channel and window fed to the autoencoder (at most
 def dominant_period(recordings: list[np.ndarray], alpha: float = 0.01, smoothing: int = 2) -> float | None:
     """Period (in steps) of the strongest oscillation that stands out from red noise, or None.
 
-    Each channel of each recording (z-scored) has its periodogram smoothed over
-    ``2 smoothing + 1`` frequency bins (a Daniell estimate) and divided by the spectrum of
-    the AR(1) process with the channel's variance and lag-one autocorrelation ``ρ``,
-    ``S0(f) = σ² (1 − ρ²) / (1 − 2ρ cos 2πf + ρ²)``: the red-noise null of Gilman, Fuglister
-    and Mitchell (1963), as Torrence and Compo (1998) use it. Averaged over the ``D``
-    channels the ratio follows ``χ²_ν / ν`` under the null, ``ν = 2 (2 smoothing + 1) D``.
+    Each channel of each recording (z-scored) is tapered with a Hann window, and its
+    periodogram is smoothed over ``2 smoothing + 1`` frequency bins (a Daniell estimate) and
+    divided by the spectrum of the AR(1) process with the channel's variance and lag-one
+    autocorrelation ``ρ``, ``S0(f) = σ² (1 − ρ²) / (1 − 2ρ cos 2πf + ρ²)``: the red-noise null
+    of Gilman, Fuglister and Mitchell (1963), as Torrence and Compo (1998) use it. The taper
+    keeps the large low-frequency power of smooth strokes (and the jump between a recording's
+    end and its start, which the Fourier transform joins) from leaking into the bins above
+    it, where it would pass for a periodicity at the strokes' time scale. Averaged over the
+    ``D`` channels the ratio follows ``χ²_ν / ν`` under the null, with
+    ``ν = 2 (2 smoothing + 1) D / c`` and ``c`` the variance inflation of summing tapered
+    ordinates, which correlate with their neighbours (Percival & Walden 1993, ch. 6).
     A frequency is a periodicity where the ratio clears the ``1 − alpha / F`` quantile
-    (Bonferroni over the ``F`` frequencies tested, those above the smoothing band); the
+    (Bonferroni over the ``F`` frequencies tested: from ``smoothing + 2`` cycles per recording
+    up, where the smoothing band stays clear of the zero frequency and of the taper's main
+    lobe around it, into which a tapered recording's mean leaks); the
     period is that of the largest ratio, resolved to within the smoothing band (its frequency
     to within ``(smoothing + 0.5) / T``). With several recordings, the median of the
     periods found. A smooth motion without oscillation, or a slow one seen for fewer cycles
@@ -79,14 +86,19 @@ def _red_noise_period(x: np.ndarray, alpha: float, smoothing: int) -> float | No
         return None
     freqs = np.fft.rfftfreq(n)
     width = 2 * smoothing + 1
-    power = uniform_filter1d(np.abs(np.fft.rfft(z, axis=0)) ** 2 / n, width, axis=0, mode="nearest")
+    taper = np.hanning(n)
+    spectrum = np.abs(np.fft.rfft(z * taper[:, None], axis=0)) ** 2 / np.sum(taper**2)
+    power = uniform_filter1d(spectrum, width, axis=0, mode="nearest")
     rho = np.clip(np.sum(z[1:] * z[:-1], axis=0) / np.sum(z * z, axis=0), -0.999, 0.999)
     null = (1.0 - rho**2) / (1.0 - 2.0 * rho * np.cos(2.0 * np.pi * freqs[:, None]) + rho**2)
     ratio = (power / null).mean(axis=1)
-    tested = freqs >= (smoothing + 1) / n
+    tested = freqs >= (smoothing + 2) / n
     if not np.any(tested):
         return None
-    dof = 2 * width * z.shape[1]
+    # squared correlation of two tapered ordinates k bins apart, and what it does to a sum of `width`
+    overlap = np.abs(np.fft.rfft(taper**2)[1:width]) ** 2 / np.sum(taper**2) ** 2
+    inflation = 1.0 + 2.0 * np.sum((width - np.arange(1, overlap.size + 1)) * overlap) / width
+    dof = 2 * width * z.shape[1] / inflation
     threshold = chi2.isf(alpha / np.count_nonzero(tested), dof) / dof
     ratio = np.where(tested, ratio, 0.0)
     best = int(np.argmax(ratio))
