@@ -69,7 +69,7 @@ is kept, and each variant below replaces only what turns them into change points
   spectrum's ``λ_1 .. λ_3`` that the eigengap read.
 
 Prints one JSON document and a Markdown table (covering, found/true change points per suite).
-``--cache DIR`` keeps every recording's fits there (``.npz``) and reads them back on the next run,
+``--cache DIR`` keeps every recording's fits there (``.npz``, one folder per version of the segmentation code) and reads them back on the next run,
 so that a new variant is scored in seconds; ``--variants`` scores only the ones named.
 
 Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--cache DIR] [--variants ...] [--out FILE.json]``
@@ -123,8 +123,23 @@ def _fit(args: tuple[np.ndarray, int | None]) -> dict[str, Any]:
             "embedding": standardised_block(uniform_filter1d(seg.embedding_, size=seg._horizon(), axis=0, mode="nearest"))}
 
 
+def _code_version() -> str:
+    """A digest of the segmentation package's source: fits cached by other code are not read back."""
+    import hashlib
+
+    package = Path(sp.__file__).resolve().parent / "segmentation"
+    digest = hashlib.sha256()
+    for source in sorted(package.rglob("*.py")):
+        digest.update(source.read_bytes())
+    return digest.hexdigest()[:12]
+
+
 def _cached_fits(items: list[tuple[str, str, np.ndarray, np.ndarray]], cache: Path | None, suss: bool) -> list[dict[str, Any]]:
-    """Every recording's fit (SuSS's window when ``suss``), from ``cache`` where it has it; new fits are stored there."""
+    """Every recording's fit (SuSS's window when ``suss``), from ``cache`` where it has it; new fits are stored there.
+
+    The cache keeps one folder per version of the segmentation code (:func:`_code_version`).
+    """
+    cache = None if cache is None else cache / _code_version()
     paths = [None if cache is None else cache / f"{suite}-{name}-{'suss' if suss else 'default'}.npz" for suite, name, _, _ in items]
     todo = [i for i, path in enumerate(paths) if path is None or not path.exists()]
     fits: dict[int, dict[str, Any]] = {}
