@@ -60,8 +60,7 @@ is kept, and each variant below replaces only what turns them into change points
   window features themselves (rows as time): where they repeat with a period ``p`` of more than one
   window, the motion is made of repeated instances longer than the window (the test picked a
   harmonic), so the features are averaged over ``p`` rows, clustered again, and the current path is
-  taken with ``τ = 2 (h + p)`` and every phase at least ``p`` rows; elsewhere the current path
-  (the test finds such a period in nearly every recording of every suite, phases or not);
+  taken with ``τ = 2 (h + p)`` and every phase at least ``p`` rows; elsewhere the current path;
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
   number of states can reach with these features and this path. The JSON's ``state_counts`` lists,

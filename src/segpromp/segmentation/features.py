@@ -87,7 +87,8 @@ def _red_noise_period(x: np.ndarray, alpha: float, smoothing: int) -> float | No
     freqs = np.fft.rfftfreq(n)
     width = 2 * smoothing + 1
     taper = np.hanning(n)
-    spectrum = np.abs(np.fft.rfft(z * taper[:, None], axis=0)) ** 2 / np.sum(taper**2)
+    energy = np.sum(taper**2)
+    spectrum = np.abs(np.fft.rfft(z * taper[:, None], axis=0)) ** 2 / energy
     power = uniform_filter1d(spectrum, width, axis=0, mode="nearest")
     rho = np.clip(np.sum(z[1:] * z[:-1], axis=0) / np.sum(z * z, axis=0), -0.999, 0.999)
     null = (1.0 - rho**2) / (1.0 - 2.0 * rho * np.cos(2.0 * np.pi * freqs[:, None]) + rho**2)
@@ -96,7 +97,7 @@ def _red_noise_period(x: np.ndarray, alpha: float, smoothing: int) -> float | No
     if not np.any(tested):
         return None
     # squared correlation of two tapered ordinates k bins apart, and what it does to a sum of `width`
-    overlap = np.abs(np.fft.rfft(taper**2)[1:width]) ** 2 / np.sum(taper**2) ** 2
+    overlap = np.abs(np.fft.rfft(taper**2)[1:width]) ** 2 / energy**2
     inflation = 1.0 + 2.0 * np.sum((width - np.arange(1, overlap.size + 1)) * overlap) / width
     dof = 2 * width * z.shape[1] / inflation
     threshold = chi2.isf(alpha / np.count_nonzero(tested), dof) / dof
