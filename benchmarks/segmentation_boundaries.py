@@ -4,7 +4,9 @@ DeepSegmenter (``random_state=0``) is fitted once per recording of the five suit
 ``segmentation.py``; its stage-4 input (the clustered window features and the window states)
 is kept, and each variant below replaces only what turns them into change points:
 
-* ``current``: the minimum-description-length state path (the library's);
+* ``current``: the library's boundary stage: the minimum-description-length state path, its runs
+  then grouped into regimes (``boundaries.regime_paths``, ``τ_r = h / 2``);
+* ``path_only``: the state path alone, without regimes (the library's stage before regimes);
 * ``penalty_x3``: the same with three times the change-point code length;
 * ``free_means_chi2``: a change in the mean of the features, whitened by their lag-one-window
   differences, each segment its own mean, penalty the χ² false-alarm level ``½ χ²_F(α / n_eff)``
@@ -32,15 +34,13 @@ is kept, and each variant below replaces only what turns them into change points
   states joined with the raw descriptors: the GRU states alone, the autoencoder's embeddings
   alone (averaged over one window, like the GRU states), or the embeddings joined with the raw
   descriptors; then the current path on those features;
-* ``regimes_tau_half``, ``regimes_tau_2h``: the current path, then its state switches grouped
-  into regimes, a segment being any distribution over the states (the occupancy code above applied
-  to the path instead of the clustering's labels), with ``τ = h / 2`` (as ``occupancy``) and with the
-  library's ``τ = 2 h``: two-level phases (a regime of alternating states is one phase);
-  ``regimes_tau_min_run`` the same with ``τ`` the path's shortest run (one window, ``m`` rows: a path
-  that cannot switch faster than that draws at most one state per ``m`` rows), ``regimes_tau_runs``
-  with ``τ`` the path's mean run length (every run one draw). The JSON's ``regime_tau_leave_one_suite_out``
-  chooses among no regimes (``current``), ``h / 2``, one window and ``2 h`` for each suite by the mean
-  covering on the other four suites, and gives the chosen one's covering on the suite left out;
+* ``regimes_tau_2h``, ``regimes_tau_min_run``, ``regimes_tau_runs``: the state path grouped into
+  regimes as the library does, with another ``τ_r`` than its ``h / 2``: the state path's ``τ = 2 h``;
+  the path's shortest run (one window, ``m`` rows: a path that cannot switch faster than that draws
+  at most one state per ``m`` rows); the path's mean run length (every run one draw). The JSON's
+  ``regime_tau_leave_one_suite_out`` chooses among no regimes (``path_only``), ``h / 2``
+  (``current``), one window and ``2 h`` for each suite by the mean covering on the other four, and
+  gives the chosen one's covering on the suite left out;
 * ``mdl_state_count_pca90``: ``mdl_state_count`` on the features' principal components that explain
   90 % of their variance (on all 68-92 features, the ``K F`` parameters of the means cost more than
   the states explain, so BIC keeps one state);
@@ -60,7 +60,7 @@ is kept, and each variant below replaces only what turns them into change points
   window features themselves (rows as time): where they repeat with a period ``p`` of more than one
   window, the motion is made of repeated instances longer than the window (the test picked a
   harmonic), so the features are averaged over ``p`` rows, clustered again, and the current path is
-  taken with ``τ = 2 (h + p)`` and every phase at least ``p`` rows; elsewhere the current path;
+  taken with ``τ = 2 (h + p)`` and every phase at least ``p`` rows (no regimes); elsewhere the current path;
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
   number of states can reach with these features and this path. The JSON's ``state_counts`` lists,
@@ -97,9 +97,9 @@ from segpromp.segmentation.features import standardised_block
 from segpromp.segmentation.metrics import covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
-VARIANTS = ("current", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
+VARIANTS = ("current", "path_only", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
             "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy",
-            "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_half", "regimes_tau_2h",
+            "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null",
             "feature_period", "best_state_count")
 STATE_COUNTS = range(1, 11)
@@ -173,7 +173,13 @@ def _min_run(f: dict[str, Any]) -> int:
     return max(1, math.ceil(f["window"] / f["stride"]))
 
 
-def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, unscored: int = 0) -> np.ndarray:
+def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, unscored: int = 0, regimes: bool = True) -> np.ndarray:
+    """The library's boundary stage (``regimes=False``: the state path alone) over ``labels``."""
+    path = _state_path_of(f, labels, penalty, unscored)
+    return boundaries.regime_paths([path], 0.5 * f["horizon"], penalty)[0] if regimes else path
+
+
+def _state_path_of(f: dict[str, Any], labels: np.ndarray, penalty: float, unscored: int) -> np.ndarray:
     m = _min_run(f)
     tau = 2.0 * f["horizon"]
     if not unscored:
@@ -399,10 +405,17 @@ def _feature_block(f: dict[str, Any], name: str) -> dict[str, Any]:
 
 
 def _current_path(f: dict[str, Any]) -> np.ndarray:
-    """The library's path over the clustering's labels (kept in ``f``: several variants start from it)."""
+    """The library's boundary stage over the clustering's labels (kept in ``f``)."""
     if "current_path" not in f:
         f["current_path"] = _path(f, f["labels"])
     return f["current_path"]
+
+
+def _state_path(f: dict[str, Any]) -> np.ndarray:
+    """The state path alone over the clustering's labels (kept in ``f``: the regime variants start from it)."""
+    if "state_path" not in f:
+        f["state_path"] = _path(f, f["labels"], regimes=False)
+    return f["state_path"]
 
 
 def _feature_period(f: dict[str, Any]) -> np.ndarray:
@@ -422,6 +435,8 @@ def _feature_period(f: dict[str, Any]) -> np.ndarray:
 def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     if name in ("current", "suss_window"):
         return _current_path(f)
+    if name == "path_only":
+        return _state_path(f)
     if name == "penalty_x3":
         return _path(f, f["labels"], penalty=3.0)
     if name == "edges_unscored":
@@ -448,14 +463,13 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         g.pop("path_by_count", None)
         return min((_state_count_path(g, k) for k in STATE_COUNTS), key=lambda path: _description_length(g, path))
     if name.startswith("regimes_tau_"):
-        path = _current_path(f)
+        path = _state_path(f)
         tau = {
-            "regimes_tau_half": 0.5 * f["horizon"],
             "regimes_tau_2h": 2.0 * f["horizon"],
             "regimes_tau_min_run": float(_min_run(f)),
             "regimes_tau_runs": path.size / (1 + np.count_nonzero(path[1:] != path[:-1])),
         }[name]
-        return _occupancy(dict(f, labels=path), tau)
+        return boundaries.regime_paths([path], tau)[0]
     if name in ("graph_scan", "graph_scan_seeded", "graph_scan_lag_null"):
         return _graph_scan(f, seeded=name != "graph_scan", lag_null=name == "graph_scan_lag_null")
     if name == "feature_period":
@@ -465,7 +479,7 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
     raise ValueError(name)
 
 
-REGIME_TAUS = ("current", "regimes_tau_half", "regimes_tau_min_run", "regimes_tau_2h")
+REGIME_TAUS = ("path_only", "current", "regimes_tau_min_run", "regimes_tau_2h")
 
 
 def _leave_one_suite_out(results: dict[str, Any], candidates: tuple[str, ...]) -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""Tests of the boundary criterion: the minimum-description-length state path."""
+"""Tests of the boundary criterion: the minimum-description-length state path and its regimes."""
 
 from __future__ import annotations
 
@@ -11,7 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from segpromp.exceptions import ValidationError
-from segpromp.segmentation.boundaries import change_point_penalty, minimum_description_path, segment_states, state_costs
+from segpromp.segmentation.boundaries import (
+    _regime_bounds, change_point_penalty, minimum_description_path, regime_paths, segment_states, state_costs,
+)
 
 
 def _runs(path: np.ndarray) -> list[int]:
@@ -105,3 +107,79 @@ def test_bad_input() -> None:
         segment_states([np.zeros((5, 2))], [np.zeros(5, dtype=int)], tau=0.5)
     with pytest.raises(ValidationError, match="one row per window"):
         segment_states([np.zeros((5, 2))], [np.zeros(4, dtype=int)], tau=1.0)
+
+
+def _kt(counts: list[float]) -> float:
+    k = len(counts)
+    return math.lgamma(sum(counts) + k / 2) - math.lgamma(k / 2) - sum(math.lgamma(c + 0.5) - math.lgamma(0.5) for c in counts)
+
+
+def _regimes_code_length(path: np.ndarray, stops: list[int], k: int, tau: float, beta: float) -> float:
+    starts = [0] + stops[:-1]
+    return beta * (len(stops) - 1) + sum(_kt([np.count_nonzero(path[a:b] == s) / tau for s in range(k)]) for a, b in zip(starts, stops))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 2), min_size=1, max_size=12), st.floats(0.3, 4.0), st.floats(0.0, 4.0))
+def test_the_regimes_are_the_exact_minimum_of_the_code_length(path: list[int], tau: float, beta: float) -> None:
+    path_ = np.asarray(path)
+    k = 3
+    starts, stops, _ = _regime_bounds(path_, k, tau, beta)
+    assert starts[0] == 0 and stops[-1] == path_.size and np.array_equal(starts[1:], stops[:-1])
+    switches = (np.flatnonzero(np.diff(path_)) + 1).tolist()
+    assert set(stops[:-1].tolist()) <= set(switches)  # a regime starts where the state changes
+    brute = min(
+        _regimes_code_length(path_, sorted(cut) + [path_.size], k, tau, beta)
+        for r in range(len(switches) + 1) for cut in itertools.combinations(switches, r)
+    )
+    assert _regimes_code_length(path_, stops.tolist(), k, tau, beta) == pytest.approx(brute, abs=1e-9)
+
+
+def test_a_fast_alternation_is_one_regime_and_a_lasting_change_is_kept() -> None:
+    texture = np.tile([0, 0, 0, 1, 1, 1], 30)  # runs of 3 rows: faster than the phases
+    path = np.concatenate([np.full(200, 2), texture, np.full(200, 2), np.full(200, 0)])
+    (named,) = regime_paths([path], tau=1.5)
+    bounds = (np.flatnonzero(np.diff(named)) + 1).tolist()
+    assert bounds == [200, 200 + texture.size, 400 + texture.size]
+    assert named[250] in (0, 1) and named[0] == 2 and named[-1] == 0  # each regime named after its most frequent state
+    # with regimes of one draw per row the alternation stays apart only where coding it apart is shorter
+    (every_switch,) = regime_paths([path], tau=1.5, penalty=0.0)
+    assert np.flatnonzero(np.diff(every_switch)).size >= 3
+
+
+def test_regimes_keep_the_state_names_across_recordings() -> None:
+    a = np.concatenate([np.full(100, 0), np.full(100, 1)])
+    b = np.concatenate([np.full(150, 1), np.full(50, 2)])
+    named = regime_paths([a, b], tau=2.0)
+    np.testing.assert_array_equal(named[0], a)
+    np.testing.assert_array_equal(named[1], b)
+
+
+def test_regime_paths_bad_input() -> None:
+    with pytest.raises(ValidationError, match="tau"):
+        regime_paths([np.zeros(5, dtype=int)], tau=0.0)
+    with pytest.raises(ValidationError, match="penalty"):
+        regime_paths([np.zeros(5, dtype=int)], tau=1.0, penalty=-1.0)
+    with pytest.raises(ValidationError, match="paths"):
+        regime_paths([np.array([0, -1, 1])], tau=1.0)
+
+
+def _unpruned_regime_cost(path: np.ndarray, k: int, tau: float, beta: float) -> float:
+    """The least regime code length by the dynamic programme without pruning (the reference)."""
+    bounds = np.concatenate([[0], np.flatnonzero(np.diff(path)) + 1, [path.size]])
+    best = [-beta]
+    for j in range(1, bounds.size):
+        best.append(min(best[i] + _kt([np.count_nonzero(path[bounds[i] : bounds[j]] == s) / tau for s in range(k)]) + beta for i in range(j)))
+    return best[-1]
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.5, 3.0))
+def test_pruning_keeps_the_regimes_exact_on_long_paths(seed: int, tau: float) -> None:
+    rng = np.random.default_rng(seed)
+    # regimes of alternating states, some of one state: where pruning matters
+    parts = [rng.choice(3, size=int(rng.integers(1, 6))).repeat(int(rng.integers(1, 5))) for _ in range(int(rng.integers(3, 12)))]
+    path = np.concatenate([np.tile(p, int(rng.integers(1, 8))) for p in parts])
+    beta = math.log(max(2.0, path.size / tau))
+    starts, stops, _ = _regime_bounds(path, 3, tau, beta)
+    assert _regimes_code_length(path, stops.tolist(), 3, tau, beta) == pytest.approx(_unpruned_regime_cost(path, 3, tau, beta), abs=1e-9)

@@ -19,6 +19,17 @@ among the ``n / τ`` independent positions and which of the ``K − 1`` other st
 The path of least description length is found exactly, by dynamic programming over
 (window, state) with the run-length constraint (a semi-Markov Viterbi), in ``O(n K²)``
 time and ``O(n K)`` memory: no ``n x n`` matrix.
+
+A phase can also be a texture: a recurring motion whose window states alternate faster than
+the phase changes (the sub-strokes of one repeated gesture, when the window is shorter than
+the gesture). :func:`regime_paths` applies the same principle one level up: a *regime* is a
+distribution over the states, the path's states within a regime are coded with the
+Krichevsky–Trofimov estimator (a universal code for an unknown distribution: it pays for
+learning the distribution as it goes), every ``τ_r`` rows one independent draw, and a
+regime boundary, at one of the path's switches, costs ``log(n / τ_r)`` nats, its position. A
+run of one state is then a regime of its own exactly when coding it apart is shorter than
+coding it among its neighbours. :func:`segment_states` followed by :func:`regime_paths` is
+the deep segmenter's boundary stage.
 """
 
 from __future__ import annotations
@@ -27,11 +38,12 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy.special import gammaln
 
 from .._validation import check_int, check_real
 from ..exceptions import ValidationError
 
-__all__ = ["segment_states", "state_costs", "change_point_penalty", "minimum_description_path"]
+__all__ = ["segment_states", "state_costs", "change_point_penalty", "minimum_description_path", "regime_paths"]
 
 
 def state_costs(features: list[np.ndarray], labels: list[np.ndarray], tau: float) -> list[np.ndarray]:
@@ -177,3 +189,83 @@ def segment_states(
             break
         paths = new
     return paths, beta
+
+
+def _kt_code_length(counts: np.ndarray) -> np.ndarray:
+    """Krichevsky–Trofimov code length (nats) of symbol counts ``(..., K)``: ``−log`` of the Dirichlet(½) marginal."""
+    k = counts.shape[-1]
+    return gammaln(counts.sum(-1) + k / 2) - gammaln(k / 2) - (gammaln(counts + 0.5) - gammaln(0.5)).sum(-1)
+
+
+def regime_paths(paths: list[np.ndarray], tau: float, penalty: float = 1.0) -> list[np.ndarray]:
+    """Group each state path's runs into regimes of least description length (see the module docstring).
+
+    For each path the regime boundaries are chosen exactly, by dynamic programming over its
+    ``S`` state switches with PELT pruning (``O(S² K)`` time at worst, near ``O(S K)`` when
+    regimes change along the path; ``O(n K)`` memory), to minimise
+
+        Σ_regimes KT(state counts of the regime / τ)  +  penalty · log(n / τ) · (number of regimes − 1)
+
+    with ``n`` the rows of all paths together. Every regime is named after its most frequent
+    state (the lowest such state on a tie), so a label still means the same state in every
+    recording; neighbouring regimes that share that state become one phase.
+
+    Parameters
+    ----------
+    paths : list of ndarray of int, each (n_i,)
+        State paths, e.g. :func:`segment_states`' output.
+    tau : float
+        Rows that one independent draw of a state is worth (``> 0``).
+    penalty : float
+        Multiplies the code length of a regime boundary.
+
+    Returns
+    -------
+    list of ndarray of int, each (n_i,)
+        The state that names each row's regime.
+    """
+    tau = check_real(tau, "tau", minimum=0.0, strict=True)
+    penalty = check_real(penalty, "penalty", minimum=0.0)
+    paths = [np.asarray(path, dtype=np.intp) for path in paths]
+    if any(path.ndim != 1 or path.size == 0 or path.min() < 0 for path in paths):
+        raise ValidationError("paths must be non-empty 1-D arrays of states 0 .. K-1")
+    n_states = int(max(path.max() for path in paths)) + 1
+    beta = penalty * math.log(max(2.0, sum(path.size for path in paths) / tau))
+    return [_regimes(path, n_states, tau, beta) for path in paths]
+
+
+def _regime_bounds(path: np.ndarray, n_states: int, tau: float, beta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The regimes of least code length, as ``(starts, stops)``; also the path's cumulative state counts."""
+    n = path.size
+    cumulative = np.zeros((n + 1, n_states))
+    cumulative[np.arange(1, n + 1), path] = 1.0
+    cumulative = np.cumsum(cumulative, axis=0)
+    bounds = np.concatenate([[0], np.flatnonzero(path[1:] != path[:-1]) + 1, [n]])  # regimes start at a switch
+    # best[j]: least code length of rows [0, bounds[j]) cut into regimes; first[j]: where its last regime starts
+    best = np.empty(bounds.size)
+    best[0] = -beta  # the first regime has no boundary to pay for
+    first = np.zeros(bounds.size, dtype=np.intp)
+    # KT(x + y) >= KT(x) + KT(y) - regret, the regret of the KT code being largest for counts all of
+    # one state: a regime start that is already `regret` worse than the best can never be best later
+    # (PELT pruning, Killick et al. 2012), so the search stays exact and near-linear in the switches
+    regret = float(_kt_code_length(np.eye(1, n_states)[0] * (n / tau)))
+    candidates = np.zeros(1, dtype=np.intp)
+    for j in range(1, bounds.size):
+        fitted = best[candidates] + _kt_code_length((cumulative[bounds[j]] - cumulative[bounds[candidates]]) / tau)
+        i = int(np.argmin(fitted))
+        first[j], best[j] = candidates[i], fitted[i] + beta
+        candidates = np.append(candidates[fitted - regret <= best[j]], j)
+    stops, j = [], bounds.size - 1
+    while j > 0:
+        stops.append(j)
+        j = first[j]
+    stops = np.array(stops[::-1])
+    return np.concatenate([[0], bounds[stops[:-1]]]), bounds[stops], cumulative
+
+
+def _regimes(path: np.ndarray, n_states: int, tau: float, beta: float) -> np.ndarray:
+    starts, stops, cumulative = _regime_bounds(path, n_states, tau, beta)
+    named = np.empty(path.size, dtype=np.intp)
+    for start, stop in zip(starts, stops):
+        named[start:stop] = int(np.argmax(cumulative[stop] - cumulative[start]))
+    return named

@@ -19,6 +19,8 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    state switches are change points: the state path of minimum description length, with
    every phase at least ``min_duration`` long (default one window). Each state is a Gaussian
    over the clustered features; a change point costs ``β = log(n / τ) + log(K − 1)`` nats.
+   The same criterion one level up groups the path's runs into regimes (a texture of
+   alternating states is one phase, named after its most frequent state).
 
 Every length comes from the signal (its period), none from the recording's length. Memory is
 ``O(T·k)``: no ``T x T`` matrix is built anywhere.
@@ -35,7 +37,7 @@ import numpy as np
 from ..._validation import check_int, check_random_state, check_real
 from ...exceptions import ValidationError
 from ..base import BaseSegmenter
-from ..boundaries import segment_states
+from ..boundaries import regime_paths, segment_states
 from ..features import MIN_WINDOW, Windows, dominant_period, local_descriptors, standardised_block
 from . import networks
 from .networks import Training, manifold_penalty, torch_module
@@ -272,7 +274,7 @@ class DeepSegmenter(BaseSegmenter):
         return list(zip(np.split(joint, splits), self.window_states_))
 
     def _boundaries(self, states: list[tuple[np.ndarray, np.ndarray]], sizes: list[int], p: dict[str, Any]) -> list[np.ndarray]:
-        """Stage 4: the minimum-description-length state path of each recording, per step."""
+        """Stage 4: the minimum-description-length state path of each recording, its runs grouped into regimes, per step."""
         # a feature row reads 2 w steps (its window, and the averaging over one window): rows
         # closer than that share samples, and 2 w / s rows are worth one independent row
         self.autocorrelation_time_ = float(2 * self._horizon())
@@ -280,6 +282,9 @@ class DeepSegmenter(BaseSegmenter):
         paths, self.penalty_ = segment_states(
             [f for f, _ in states], [lab for _, lab in states], self.autocorrelation_time_, p["penalty"], min_windows
         )
+        # one state draw per half window: chosen over one draw per shortest run and per 2 w / s
+        # rows by leave-one-suite-out (benchmarks/segmentation_boundaries.py), h / 2 on every fold
+        paths = regime_paths(paths, 0.5 * self._horizon(), p["penalty"])
         # each step takes the state of its nearest window centre
         return [path[np.minimum((np.arange(n) + self.stride_ // 2) // self.stride_, path.size - 1)] for path, n in zip(paths, sizes)]
 
