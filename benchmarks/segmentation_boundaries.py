@@ -56,6 +56,13 @@ is kept, and each variant below replaces only what turns them into change points
   are placed uniformly in time, so an edge of lag ``d`` crosses split ``t`` of ``n`` rows with probability
   ``min(t, d, n − t, n − d) / (n − d)``; the crossing count is scored against the sum of these (mean) and
   of their binomial variances, edges taken as independent;
+* ``states_exclusion_2h``, ``states_exclusion_2h_no_chain``: the states clustered (relative eigengap)
+  on a kNN graph whose rows link no neighbours closer in time than ``2 h`` rows (trivial matches of
+  overlapping windows, as a matrix profile's exclusion zone), with and without the links between
+  consecutive landmarks; then the current path;
+* ``states_local_scaling``: the states clustered (relative eigengap) on the kNN graph with
+  Zelnik-Manor & Perona's (2004) local scaling ``W_ij = exp(−d²_ij / 2 σ_i σ_j)``, ``σ_i`` the distance
+  of row ``i`` to its ``k``-th neighbour, instead of one ``σ`` for all rows; then the current path;
 * ``feature_period``: the red-noise periodicity test that sets the window, applied once more to the
   window features themselves (rows as time): where they repeat with a period ``p`` of more than one
   window, the motion is made of repeated instances longer than the window (the test picked a
@@ -100,7 +107,7 @@ from segpromp.segmentation.spectral import spectral_state_labels
 VARIANTS = ("current", "path_only", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
             "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
-            "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null",
+            "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling",
             "feature_period", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
@@ -411,6 +418,17 @@ def _current_path(f: dict[str, Any]) -> np.ndarray:
     return f["current_path"]
 
 
+def _clustered_with(f: dict[str, Any], **graph: Any) -> np.ndarray:
+    """The library's clustering (relative eigengap) on a kNN graph built with other ``graph`` settings."""
+    from segpromp.segmentation.deep import _LANDMARKS, _MAX_STATES, _relative_eigengap
+    from segpromp.segmentation.spectral import spectral_state_labels
+
+    cluster = dict(random_state=0, max_landmarks=_LANDMARKS, max_states=_MAX_STATES, **graph)
+    labels, info = spectral_state_labels(f["features"], **cluster)
+    chosen = _relative_eigengap(info["eigenvalues"])
+    return labels if chosen == info["n_states"] else spectral_state_labels(f["features"], n_states=chosen, **cluster)[0]
+
+
 def _state_path(f: dict[str, Any]) -> np.ndarray:
     """The state path alone over the clustering's labels (kept in ``f``: the regime variants start from it)."""
     if "state_path" not in f:
@@ -474,6 +492,10 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         return _graph_scan(f, seeded=name != "graph_scan", lag_null=name == "graph_scan_lag_null")
     if name == "feature_period":
         return _feature_period(f)
+    if name in ("states_exclusion_2h", "states_exclusion_2h_no_chain"):
+        return _path(f, _clustered_with(f, exclusion=int(2 * f["horizon"]), temporal=name == "states_exclusion_2h"))
+    if name == "states_local_scaling":
+        return _path(f, _clustered_with(f, sigma="local"))
     if name == "micro_states_occupancy":
         return _occupancy(dict(f, labels=cluster_states(f["features"], 10, 0)[0]))
     raise ValueError(name)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -397,14 +399,40 @@ def test_auto_structure_compares_one_phase_that_leaves_parts_of_demonstrations_o
     assert set(skill.structure_errors_) == {"phases", "whole"}
 
 
-def test_auto_structure_is_decided_by_the_median_held_out_error(monkeypatch):
-    """One held-out demonstration that neither structure predicts must not decide the choice."""
+@pytest.mark.parametrize("phases, whole, kept", [
+    ([1.0] * 6, [2.0] * 6, "phases"),  # better in every fold: p = 2⁻⁶
+    ([1.0, 1.0, 1.0, 1.0, 3.0, 3.0], [2.0] * 6, "whole"),  # a lower median, but better in only 4 of 6 folds
+    ([1.0] * 11 + [100.0], [2.0] * 12, "phases"),  # one fold that neither predicts is one fold, whatever its size
+    ([1.0] * 4, [2.0] * 4, "whole"),  # four folds can never reach 5 %
+])
+def test_auto_structure_keeps_the_phases_only_when_significantly_better(monkeypatch, phases, whole, kept):
     demos, labels = task_demos(amplitude=0.2, spread=0.0)
-    folds = {3: np.array([1.0, 1.0, 1.0, 1.0, 100.0]), 1: np.array([2.0, 2.0, 2.0, 2.0, 2.0])}  # by number of phases
+    folds = {3: np.array(phases), 1: np.array(whole)}  # by number of phases
     monkeypatch.setattr(sp.Skill, "_held_out_errors", lambda self, instances, *args: folds[len(instances)])
     skill = sp.Skill(segmenter=GivenLabels(labels), random_state=0).fit(demos)
-    assert skill.structure_errors_ == {"phases": 1.0, "whole": 2.0}  # the means would be 20.8 and 2.0
-    assert skill.structure_ == "phases"
+    assert skill.structure_errors_ == {"phases": float(np.median(phases)), "whole": float(np.median(whole))}
+    assert skill.structure_ == kept, skill.structure_p_value_
+    assert (skill.structure_p_value_ < sp.skill.STRUCTURE_ALPHA) == (kept == "phases")
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-5.0, 5.0).filter(lambda d: abs(d) > 1e-3), min_size=1, max_size=9, unique_by=abs), st.booleans())
+def test_structure_p_value_is_the_exact_signed_rank_tail(differences, one_infinite):
+    """Against every sign flip of the ranks; an infinite error ranks above all finite ones."""
+    from segpromp.skill import _paired_p_value
+
+    d = np.array(differences)  # whole - phases
+    whole = 10.0 + np.maximum(d, 0.0)
+    phases = 10.0 + np.maximum(-d, 0.0)
+    n_infinite = int(one_infinite)
+    phases[:n_infinite] = np.where(d[:n_infinite] < 0, np.inf, phases[:n_infinite])
+    whole[:n_infinite] = np.where(d[:n_infinite] > 0, np.inf, whole[:n_infinite])
+    magnitude = np.where(np.arange(d.size) < n_infinite, 1e9 + np.abs(d), np.abs(d))  # the infinite ones: largest
+    ranks = np.argsort(np.argsort(magnitude)) + 1.0
+    observed = ranks[d > 0].sum()
+    flips = np.array(list(itertools.product([0, 1], repeat=d.size)), dtype=float)
+    exact = float(np.mean(flips @ ranks >= observed - 1e-9))
+    assert _paired_p_value(phases, whole) == pytest.approx(exact, rel=1e-9, abs=1e-12)
 
 
 def test_structure_survives_save_and_load(tmp_path):

@@ -33,6 +33,20 @@ def test_spectral_state_labels_separates_blobs_and_picks_k_by_eigengap():
     assert info["sigma"] > 0 and info["eigenvalues"][0] == pytest.approx(0.0, abs=1e-8)
 
 
+def test_local_scaling_uses_each_rows_kth_neighbour_distance():
+    """Zelnik-Manor & Perona: blobs of spreads 100x apart are still separated, σ_i from the k-th neighbour."""
+    from sklearn.neighbors import NearestNeighbors
+
+    rng = np.random.RandomState(0)
+    h = np.concatenate([0.01 * rng.normal(size=(80, 2)), [8, 0] + rng.normal(size=(80, 2)), [0, 8] + rng.normal(size=(80, 2))])
+    labels, info = spectral_state_labels(h, sigma="local", n_neighbors=10, max_states=5, random_state=0, temporal=False)
+    kth = NearestNeighbors(n_neighbors=11).fit(h).kneighbors(h)[0][:, -1]
+    assert info["sigma"] == pytest.approx(np.median(kth))
+    assert info["n_states"] == 3 and sp.metrics.adjusted_rand(np.repeat([0, 1, 2], 80), labels) == 1.0
+    with pytest.raises(ValidationError, match="sigma"):
+        spectral_state_labels(h, sigma="global")
+
+
 def test_spectral_state_labels_given_n_states_and_landmarks():
     rng = np.random.RandomState(1)
     h = np.concatenate([rng.normal(size=(3000, 1)), 8 + rng.normal(size=(3000, 1))])

@@ -255,7 +255,8 @@ def _cmd_skill_learn(args: argparse.Namespace) -> int:
     skill.save(args.out)
     print(skill.phase_order_)
     errors = skill.structure_errors_
-    measured = f" (median leave-one-out DTW error: {', '.join(f'{k} {v:.3g}' for k, v in errors.items())})" if errors else ""
+    measured = (f" (median leave-one-out DTW error: {', '.join(f'{k} {v:.3g}' for k, v in errors.items())}; "
+                f"phases better: p = {skill.structure_p_value_:.3g})") if errors else ""
     print(f"structure: {skill.structure_}{measured}")
     for phase, (kind, share, duration) in enumerate(zip(skill.kinds_, skill.rhythmic_shares_, skill.durations_)):
         print(f"phase {phase}: {kind} (oscillation share {share:.2f}), {len(duration.steps)} instance(s), "

@@ -50,6 +50,9 @@ from .segmentation.base import BaseSegmenter, labels_to_segments, merge_short_se
 
 __all__ = ["Duration", "PhaseGraph", "Skill", "SkillRollout"]
 
+#: significance level at which structure="auto" keeps the phases over one primitive
+STRUCTURE_ALPHA = 0.05
+
 #: what Skill(structure=...) accepts
 STRUCTURES = ("auto", "phases", "whole")
 
@@ -201,6 +204,23 @@ def _phase_spans(runs: list[tuple[int, int, int]], match: list[int]) -> list[tup
     return [tuple(span) for span in spans]
 
 
+def _paired_p_value(phases: np.ndarray, whole: np.ndarray) -> float:
+    """One-sided Wilcoxon signed-rank p-value of "the phases' held-out errors are lower" (paired by fold).
+
+    An infinite error (a fold that left a phase with too few instances) ranks above every
+    finite one; folds with equal errors carry no evidence (Wilcoxon's zero method).
+    """
+    from scipy.stats import wilcoxon
+
+    pair = np.stack([phases, whole])
+    finite = pair[np.isfinite(pair)]
+    ceiling = 2.0 * float(finite.max(initial=0.0)) + 1.0
+    difference = np.diff(np.where(np.isfinite(pair), pair, ceiling), axis=0)[0]  # whole - phases
+    if not np.any(difference != 0.0):
+        return 1.0
+    return float(wilcoxon(difference, alternative="greater", zero_method="wilcox").pvalue)
+
+
 def _phase_graph(sequences: list[tuple[int, ...]], order: tuple[int, ...]) -> PhaseGraph:
     states = tuple(sorted({s for seq in sequences for s in seq}))
     index = {s: i for i, s in enumerate(states)}
@@ -342,14 +362,18 @@ class Skill(BaseEstimator):
     structure : {"auto", "phases", "whole"}
         ``"phases"``: one primitive per phase of the learned order; ``"whole"``: one
         primitive over each whole demonstration (the segmentation is not used);
-        ``"auto"``: the one that predicts the demonstrations better, left out one at a
-        time: each structure is learned without a demonstration, run from its start and
-        compared with it, and the one with the lower median error is kept (see
-        ``structure_errors_``). Segments that are not consistent across the demonstrations
-        make a chained skill generalise worse than one primitive; this is where that shows.
-        The median, not the mean: with a dozen demonstrations one held-out demonstration
-        that no model predicts would decide a mean, and a new execution is judged by the
-        typical error, as the leave-one-out figures of a skill are.
+        ``"auto"``: the phases only where they predict the demonstrations significantly
+        better, left out one at a time: each structure is learned without a demonstration,
+        run from its start and compared with it, and the phases are kept when the one-sided
+        Wilcoxon signed-rank test of their errors against the single primitive's, paired by
+        left-out demonstration, rejects "no better" at ``STRUCTURE_ALPHA = 0.05`` (see
+        ``structure_errors_`` and ``structure_p_value_``). Segments that are not consistent
+        across the demonstrations make a chained skill generalise worse than one primitive;
+        this is where that shows. The single primitive is the simpler model, so the phases
+        must earn their place: a choice by the lower error alone follows the noise of a
+        dozen folds. Ranks, not means: one held-out demonstration that no model predicts
+        counts as one fold. Four demonstrations or fewer cannot reach that level (the
+        smallest p-value of ``n`` folds is ``2⁻ⁿ``), and keep one primitive.
     random_state : None, int or RandomState
         Seed of the default segmenter and of the context models.
 
@@ -363,6 +387,8 @@ class Skill(BaseEstimator):
         median leave-one-out DTW error of each structure (the rollout from the left-out
         demonstration's start against it, both resampled to 400 points, positions and
         rotation vector each in units of their spread over the demonstrations).
+    structure_p_value_ : float or None
+        Where ``structure_errors_`` is set: the p-value of the test that chose the structure.
     segmenter_ : segmenter
         The fitted segmenter.
     labels_ : list of ndarray
@@ -477,7 +503,7 @@ class Skill(BaseEstimator):
         whole = ((0,), [[(d, 0, r.shape[0]) for d, r in enumerate(tangent)]])
         candidates = {"phases": (order, instances), "whole": whole}
         structure = self.structure
-        self.structure_errors_ = None
+        self.structure_errors_ = self.structure_p_value_ = None
         self.chart_, self.n_dims_ = chart, n_dims
         self.dt_ = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
         if structure == "auto":
@@ -485,7 +511,8 @@ class Skill(BaseEstimator):
             if instances != whole[1] and len(recordings) >= 3:
                 errors = {name: self._held_out_errors(members, tangent, times, ctx, recordings) for name, (_, members) in candidates.items()}
                 self.structure_errors_ = {name: float(np.median(e)) for name, e in errors.items()}
-                structure = min(self.structure_errors_, key=self.structure_errors_.get)
+                self.structure_p_value_ = _paired_p_value(errors["phases"], errors["whole"])
+                structure = "phases" if self.structure_p_value_ < STRUCTURE_ALPHA else "whole"
             else:
                 structure = "phases"
         order, instances = candidates[structure]
@@ -845,7 +872,7 @@ class Skill(BaseEstimator):
             skill.kinds_ = ["rhythmic" if r else "stroke" for r in rhythmic]
             skill.rhythmic_shares_ = [float(s) for s in arrays["rhythmic_shares"]]
             skill.structure_ = "whole" if bool(arrays["whole"]) else "phases"
-            skill.structure_errors_ = None
+            skill.structure_errors_ = skill.structure_p_value_ = None
             skill.chart_ = None
             if "quaternion_mean" in arrays:
                 skill.chart_ = QuaternionChart(skill.quaternion_dims, skill.quaternion_order, check_finite_array(arrays["quaternion_mean"], "quaternion_mean", ndim=1))

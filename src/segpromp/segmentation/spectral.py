@@ -34,7 +34,7 @@ def _int_seed(rng: np.random.RandomState) -> int:
 def spectral_state_labels(
     features: Any,
     n_states: int | None = None,
-    sigma: float | None = None,
+    sigma: float | str | None = None,
     n_neighbors: int | None = None,
     random_state: Any = None,
     max_states: int = 10,
@@ -66,10 +66,13 @@ def spectral_state_labels(
         One feature vector per step.
     n_states : int, optional
         Number of states; by the eigengap when None.
-    sigma : float, optional
+    sigma : float, "local" or None
         Affinity width σ. Default: the median distance of the landmarks to their k
         nearest neighbours — scale-free (it follows the units of the features) and the
-        typical distance at which a step still has neighbours.
+        typical distance at which a step still has neighbours. ``"local"``: Zelnik-Manor &
+        Perona's (2004) local scaling, ``W_ij = exp(-‖h_i − h_j‖² / 2 σ_i σ_j)`` with ``σ_i``
+        the distance of landmark ``i`` to its k-th neighbour (for states of very different
+        spread); ``info["sigma"]`` is then the median ``σ_i``.
     n_neighbors : int, optional
         ``k`` of the neighbour graph. Default ``max(10, ceil(2 ln m))`` for ``m`` landmarks
         (``O(log m)`` neighbours keep a random geometric graph connected).
@@ -136,15 +139,24 @@ def spectral_state_labels(
     far[:, 0] &= ind[:, 0] != np.arange(m)
     order = np.argsort(~far, axis=1, kind="stable")[:, :k]
     dist, ind = np.take_along_axis(dist, order, 1), np.take_along_axis(ind, order, 1)
-    if sigma is None:
+    weights = None
+    if isinstance(sigma, str) and sigma == "local":
+        # Zelnik-Manor & Perona's local scaling: σ_i σ_j, σ_i the distance to i's k-th neighbour
+        local = np.maximum(dist[:, -1], np.finfo(float).tiny)
+        weights = np.exp(-0.5 * (dist / np.sqrt(local[:, None] * local[ind])) ** 2)
+        sigma = float(np.median(local))
+    elif sigma is None:
         sigma = float(np.median(dist))
         if sigma <= 0.0:
             positive = dist[dist > 0]
             sigma = float(np.median(positive)) if positive.size else 1.0
+    elif isinstance(sigma, str):
+        raise ValidationError(f'sigma must be a positive number, "local" or None, got {sigma!r}')
     else:
         sigma = check_real(sigma, "sigma", minimum=0.0, strict=True)
 
-    weights = np.exp(-0.5 * (dist / sigma) ** 2)  # eq. (2); σ divides first, so no σ² overflows
+    if weights is None:
+        weights = np.exp(-0.5 * (dist / sigma) ** 2)  # eq. (2); σ divides first, so no σ² overflows
     rows = np.repeat(np.arange(m), k)
     W = sparse.csr_matrix((weights.ravel(), (rows, ind.ravel())), shape=(m, m))
     W = W.maximum(W.T)  # symmetric kNN graph
