@@ -13,7 +13,8 @@ is kept, and each variant below replaces only what turns them into change points
   (α = 0.01), solved exactly (ruptures ``KernelCPD(kernel="linear")``);
 * ``occupancy``: regimes as distributions over the window states (Krichevsky–Trofimov code of
   each segment's state counts over ``τ = h / 2`` windows, ``log(n / τ)`` per change point);
-* ``states_4``: four states instead of the relative eigengap, then the current path;
+* ``states_4``, ``states_10``: four or ten states instead of the relative eigengap, then the current path
+  (ten: the most the eigengap may choose; the path and its regimes then decide what is a phase);
 * ``edges_unscored``: the current path with the windows within half a window of either end
   costing the same in every state;
 * ``suss_window``: DeepSegmenter refitted with the window chosen by SuSS (claspy) instead of
@@ -63,6 +64,10 @@ is kept, and each variant below replaces only what turns them into change points
 * ``states_local_scaling``: the states clustered (relative eigengap) on the kNN graph with
   Zelnik-Manor & Perona's (2004) local scaling ``W_ij = exp(−d²_ij / 2 σ_i σ_j)``, ``σ_i`` the distance
   of row ``i`` to its ``k``-th neighbour, instead of one ``σ`` for all rows; then the current path;
+* ``states_parallel_analysis``: the number of states from Horn's parallel analysis of the graph's
+  Laplacian: the leading eigenvalues (from the second) smaller than in each of 19 phase-randomised
+  surrogates of the features (same spectra and cross-spectra, so as smooth in time, but no recurring
+  states); then the current path;
 * ``feature_period``: the red-noise periodicity test that sets the window, applied once more to the
   window features themselves (rows as time): where they repeat with a period ``p`` of more than one
   window, the motion is made of repeated instances longer than the window (the test picked a
@@ -104,10 +109,10 @@ from segpromp.segmentation.features import standardised_block
 from segpromp.segmentation.metrics import covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
-VARIANTS = ("current", "path_only", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "edges_unscored", "suss_window",
+VARIANTS = ("current", "path_only", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "states_10", "edges_unscored", "suss_window",
             "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
-            "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling",
+            "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
@@ -429,6 +434,31 @@ def _clustered_with(f: dict[str, Any], **graph: Any) -> np.ndarray:
     return labels if chosen == info["n_states"] else spectral_state_labels(f["features"], n_states=chosen, **cluster)[0]
 
 
+def _parallel_analysis_count(f: dict[str, Any], n_surrogates: int = 19) -> int:
+    """States: the leading Laplacian eigenvalues below those of every phase-randomised surrogate.
+
+    Horn's (1965) parallel analysis on the clustering's graph: a surrogate with the features'
+    (cross-)spectra and random Fourier phases (Prichard & Theiler 1994) is as smooth in time as
+    they are but has no recurring states; eigenvalue ``k`` counts where it is smaller than in
+    all ``n_surrogates`` of them (one-sided level ``1 / (n_surrogates + 1)``), from ``k = 2`` on.
+    """
+    from segpromp.segmentation.spectral import spectral_state_labels
+
+    x = f["features"]
+    graph = dict(n_states=1, random_state=0, max_landmarks=800, max_states=10)
+    observed = spectral_state_labels(x, **graph)[1]["eigenvalues"]
+    rng = np.random.RandomState(0)
+    spectrum, mean = np.fft.rfft(x - x.mean(axis=0), axis=0), x.mean(axis=0)
+    null = []
+    for _ in range(n_surrogates):
+        phases = np.exp(2j * np.pi * rng.uniform(size=spectrum.shape[0]))
+        phases[0] = 1.0
+        surrogate = np.fft.irfft(spectrum * phases[:, None], n=x.shape[0], axis=0) + mean
+        null.append(spectral_state_labels(surrogate, **graph)[1]["eigenvalues"])
+    below = observed[1:] < np.min(null, axis=0)[1:]
+    return 1 + int(np.argmin(below)) if not below.all() else below.size + 1
+
+
 def _state_path(f: dict[str, Any]) -> np.ndarray:
     """The state path alone over the clustering's labels (kept in ``f``: the regime variants start from it)."""
     if "state_path" not in f:
@@ -459,8 +489,8 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         return _path(f, f["labels"], penalty=3.0)
     if name == "edges_unscored":
         return _path(f, f["labels"], unscored=math.ceil(f["window"] / (2 * f["stride"])))
-    if name == "states_4":
-        return _state_count_path(f, 4)
+    if name in ("states_4", "states_10"):
+        return _state_count_path(f, int(name.split("_")[1]))
     if name == "free_means_chi2":
         return _free_means(f)
     if name == "occupancy":
@@ -494,6 +524,8 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         return _feature_period(f)
     if name in ("states_exclusion_2h", "states_exclusion_2h_no_chain"):
         return _path(f, _clustered_with(f, exclusion=int(2 * f["horizon"]), temporal=name == "states_exclusion_2h"))
+    if name == "states_parallel_analysis":
+        return _state_count_path(f, _parallel_analysis_count(f))
     if name == "states_local_scaling":
         return _path(f, _clustered_with(f, sigma="local"))
     if name == "micro_states_occupancy":
