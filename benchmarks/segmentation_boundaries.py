@@ -456,7 +456,7 @@ def _parallel_analysis_count(f: dict[str, Any], n_surrogates: int = 19) -> int:
         surrogate = np.fft.irfft(spectrum * phases[:, None], n=x.shape[0], axis=0) + mean
         null.append(spectral_state_labels(surrogate, **graph)[1]["eigenvalues"])
     below = observed[1:] < np.min(null, axis=0)[1:]
-    return 1 + int(np.argmin(below)) if not below.all() else below.size + 1
+    return min(10, 1 + (int(np.argmin(below)) if not below.all() else below.size))  # at most the eigengap's 10
 
 
 def _state_path(f: dict[str, Any]) -> np.ndarray:
