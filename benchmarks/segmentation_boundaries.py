@@ -24,6 +24,9 @@ is kept, and each variant below replaces only what turns them into change points
 * ``mdl_state_count``: the number of states ``K = 1 .. 10`` whose minimum-description-length
   path has the least total code length, the states' Gaussian model included (``½ n/τ log det Σ``
   plus ``½ K F log(n / τ)`` for the means: BIC over K);
+* ``evidence_state_count``: as ``mdl_state_count``, the means' code length being their marginal
+  likelihood under an empirical-Bayes Gaussian prior instead of BIC's ``½ F log(n / τ)`` each (directions
+  in which the states do not differ cost nothing);
 * ``prediction_strength``: the largest ``K`` whose clustering is reproducible (Tibshirani &
   Walther 2005): the windows split into alternating blocks of one phase's length, each half
   clustered, and a state of one half kept together by the other's clustering (nearest window)
@@ -110,7 +113,7 @@ from segpromp.segmentation.metrics import covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
 VARIANTS = ("current", "path_only", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "states_10", "edges_unscored", "suss_window",
-            "absolute_eigengap", "mdl_state_count", "prediction_strength", "micro_states_occupancy",
+            "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "best_state_count")
@@ -378,6 +381,45 @@ def _description_length(f: dict[str, Any], path: np.ndarray) -> float:
     return 0.5 * mahalanobis / tau + 0.5 * n_eff * np.linalg.slogdet(cov)[1] + beta * switches + 0.5 * used.size * dims * math.log(n_eff)
 
 
+def _evidence_length(f: dict[str, Any], path: np.ndarray) -> float:
+    """``_description_length`` with the states' means integrated out under an empirical-Bayes Gaussian prior.
+
+    In the coordinates whitened by the pooled within-state covariance, a state's mean is
+    ``μ + δ_k``, ``δ_k ~ N(0, B)``, and its sample mean (``ν_k`` independent rows) costs
+    ``½ log det(I + ν_k B) + ½ (m_k − μ)ᵀ (B + I / ν_k)⁻¹ (m_k − μ)`` instead of BIC's
+    ``½ F log ν``: directions in which the states do not differ (``B = 0`` there) cost nothing.
+    ``B`` is the between-state scatter of the means less their sampling noise (type-II
+    maximum likelihood, eigenvalue by eigenvalue).
+    """
+    from sklearn.covariance import LedoitWolf
+
+    x = f["features"].astype(np.float64)
+    n, dims = x.shape
+    tau = 2.0 * f["horizon"]
+    used = np.unique(path)
+    means = np.stack([x[path == k].mean(axis=0) for k in used])
+    index = np.searchsorted(used, path)
+    residual = x - means[index]
+    cov = LedoitWolf(assume_centered=True).fit(residual).covariance_
+    factor = np.linalg.cholesky(cov)
+    white_residual = np.linalg.solve(factor, residual.T).T
+    n_eff = max(2.0, n / tau)
+    switches = int(np.count_nonzero(path[1:] != path[:-1]))
+    data = 0.5 * float(np.sum(white_residual**2)) / tau + 0.5 * n_eff * 2.0 * float(np.sum(np.log(np.diag(factor))))
+    cost = data + boundaries.change_point_penalty(n, tau, used.size) * switches
+    if used.size == 1:
+        return cost
+    nu = np.array([np.count_nonzero(path == k) for k in used]) / tau
+    centred = np.linalg.solve(factor, (means - x.mean(axis=0)).T).T  # m_k − μ, whitened
+    scatter = (centred * (nu / nu.sum())[:, None]).T @ centred
+    values, vectors = np.linalg.eigh(scatter)
+    b = np.maximum(values - np.mean(1.0 / nu), 0.0)
+    projected = centred @ vectors
+    for k in range(used.size):
+        cost += 0.5 * float(np.sum(np.log1p(nu[k] * b)) + np.sum(projected[k] ** 2 / (b + 1.0 / nu[k])))
+    return cost
+
+
 def _spectrum(f: dict[str, Any]) -> np.ndarray:
     """The smallest eigenvalues of the clustering's normalised Laplacian (kept in ``f``)."""
     if "spectrum" not in f:
@@ -499,6 +541,8 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         return _state_count_path(f, _absolute_eigengap(f))
     if name == "mdl_state_count":
         return min((_state_count_path(f, k) for k in STATE_COUNTS), key=lambda path: _description_length(f, path))
+    if name == "evidence_state_count":
+        return min((_state_count_path(f, k) for k in STATE_COUNTS), key=lambda path: _evidence_length(f, path))
     if name == "prediction_strength":
         return _state_count_path(f, max([k for k in STATE_COUNTS if k > 1 and _prediction_strength(f, k)], default=1))
     if name in ("learned_only", "embedding_only", "embedding_and_descriptors"):
