@@ -4,8 +4,9 @@ DeepSegmenter (``random_state=0``) is fitted once per recording of the five suit
 ``segmentation.py``; its stage-4 input (the clustered window features and the window states)
 is kept, and each variant below replaces only what turns them into change points:
 
-* ``current``: the library's boundary stage: the minimum-description-length state path, its runs
-  then grouped into regimes (``boundaries.regime_paths``, ``τ_r = h / 2``);
+* ``current``: the library's boundary stage: the minimum-description-length state path (the
+  windows within half a window of either end, which read padding, costing the same in every
+  state), its runs then grouped into regimes (``boundaries.regime_paths``, ``τ_r = h / 2``);
 * ``path_only``: the state path alone, without regimes (the library's stage before regimes);
 * ``penalty_x3``: the same with three times the change-point code length;
 * ``free_means_chi2``: a change in the mean of the features, whitened by their lag-one-window
@@ -15,8 +16,8 @@ is kept, and each variant below replaces only what turns them into change points
   each segment's state counts over ``τ = h / 2`` windows, ``log(n / τ)`` per change point);
 * ``states_4``, ``states_10``: four or ten states instead of the relative eigengap, then the current path
   (ten: the most the eigengap may choose; the path and its regimes then decide what is a phase);
-* ``edges_unscored``: the current path with the windows within half a window of either end
-  costing the same in every state;
+* ``edges_scored``: the current path with the windows within half a window of either end (which
+  read padding) scored like the others, as the library did before 2026-12-20;
 * ``suss_window``: DeepSegmenter refitted with the window chosen by SuSS (claspy) instead of
   the red-noise period, then the current path;
 * ``absolute_eigengap``: the number of states at the largest absolute gap ``λ_{K+1} − λ_K``
@@ -112,7 +113,7 @@ from segpromp.segmentation.features import standardised_block
 from segpromp.segmentation.metrics import covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
-VARIANTS = ("current", "path_only", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "states_10", "edges_unscored", "suss_window",
+VARIANTS = ("current", "path_only", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "states_10", "edges_scored", "suss_window",
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
@@ -188,34 +189,16 @@ def _min_run(f: dict[str, Any]) -> int:
     return max(1, math.ceil(f["window"] / f["stride"]))
 
 
-def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, unscored: int = 0, regimes: bool = True) -> np.ndarray:
-    """The library's boundary stage (``regimes=False``: the state path alone) over ``labels``."""
-    path = _state_path_of(f, labels, penalty, unscored)
+def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, scored_ends: bool = False, regimes: bool = True) -> np.ndarray:
+    """The library's boundary stage over ``labels`` (``regimes=False``: the state path alone;
+    ``scored_ends``: the padded windows at either end scored like the others)."""
+    path = _state_path_of(f, labels, penalty, scored_ends)
     return boundaries.regime_paths([path], 0.5 * f["horizon"], penalty)[0] if regimes else path
 
 
-def _state_path_of(f: dict[str, Any], labels: np.ndarray, penalty: float, unscored: int) -> np.ndarray:
-    m = _min_run(f)
-    tau = 2.0 * f["horizon"]
-    if not unscored:
-        return boundaries.segment_states([f["features"]], [labels], tau, penalty, m)[0][0]
-    original = boundaries.state_costs
-
-    def costs(*args: Any) -> list[np.ndarray]:
-        out = []
-        for c in original(*args):
-            c = c.copy()
-            if c.shape[0] > 2 * unscored:
-                for ends in (slice(0, unscored), slice(-unscored, None)):
-                    c[ends] = np.where(np.isfinite(c[ends]), 0.0, np.inf)
-            out.append(c)
-        return out
-
-    boundaries.state_costs = costs
-    try:
-        return boundaries.segment_states([f["features"]], [labels], tau, penalty, m)[0][0]
-    finally:
-        boundaries.state_costs = original
+def _state_path_of(f: dict[str, Any], labels: np.ndarray, penalty: float, scored_ends: bool) -> np.ndarray:
+    padded = 0 if scored_ends else math.ceil(f["window"] / (2 * f["stride"]))
+    return boundaries.segment_states([f["features"]], [labels], 2.0 * f["horizon"], penalty, _min_run(f), unscored=padded)[0][0]
 
 
 def _free_means(f: dict[str, Any], alpha: float = 0.01) -> np.ndarray:
@@ -529,8 +512,8 @@ def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
         return _state_path(f)
     if name == "penalty_x3":
         return _path(f, f["labels"], penalty=3.0)
-    if name == "edges_unscored":
-        return _path(f, f["labels"], unscored=math.ceil(f["window"] / (2 * f["stride"])))
+    if name == "edges_scored":
+        return _path(f, f["labels"], scored_ends=True)
     if name in ("states_4", "states_10"):
         return _state_count_path(f, int(name.split("_")[1]))
     if name == "free_means_chi2":

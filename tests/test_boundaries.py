@@ -94,6 +94,20 @@ def test_segment_states_absorbs_flicker_and_keeps_real_changes() -> None:
     assert np.flatnonzero(np.diff(path)).size == 1 and abs(int(np.flatnonzero(np.diff(path))[0]) + 1 - 300) <= 5
 
 
+def test_unscored_ends_take_the_state_that_continues_the_path() -> None:
+    """Rows that read padding (distorted, here: like another state) do not open a phase of their own."""
+    rng = np.random.default_rng(4)
+    x = np.concatenate([rng.normal(0.0, 0.3, (300, 3)), rng.normal(3.0, 0.3, (300, 3))])
+    x[:6] += 6.0  # the first 6 rows look like nothing else
+    labels = [np.where(np.arange(600) < 6, 2, (np.arange(600) >= 300).astype(int))]
+    (scored,), _ = segment_states([x], labels, tau=1.0, min_length=3)
+    assert (np.flatnonzero(np.diff(scored)) + 1).tolist() == [6, 300]
+    (unscored,), _ = segment_states([x], labels, tau=1.0, min_length=3, unscored=6)
+    assert (np.flatnonzero(np.diff(unscored)) + 1).tolist() == [300] and unscored[0] == 0
+    with pytest.raises(ValidationError, match="unscored"):
+        segment_states([x], labels, tau=1.0, unscored=-1)
+
+
 def test_bad_input() -> None:
     with pytest.raises(ValidationError, match="costs"):
         minimum_description_path(np.zeros(5), 1.0, 1)

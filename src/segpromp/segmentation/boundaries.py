@@ -146,7 +146,13 @@ def minimum_description_path(costs: Any, penalty: float, min_length: int) -> np.
 
 
 def segment_states(
-    features: list[np.ndarray], labels: list[np.ndarray], tau: float, penalty: float = 1.0, min_length: int = 1, max_iter: int = 20
+    features: list[np.ndarray],
+    labels: list[np.ndarray],
+    tau: float,
+    penalty: float = 1.0,
+    min_length: int = 1,
+    max_iter: int = 20,
+    unscored: int = 0,
 ) -> tuple[list[np.ndarray], float]:
     """The criterion of this module: the state paths of minimum description length.
 
@@ -168,6 +174,10 @@ def segment_states(
         Shortest run, in windows.
     max_iter : int
         Most re-estimations of the means.
+    unscored : int
+        Rows at either end of each recording (of more than ``2 unscored`` rows) that cost
+        the same in every allowed state, so that their state is the one that continues the
+        path: rows whose windows run past the recording's ends and read padding.
 
     Returns
     -------
@@ -177,18 +187,29 @@ def segment_states(
     """
     tau = check_real(tau, "tau", minimum=1.0)
     penalty = check_real(penalty, "penalty", minimum=0.0)
+    unscored = check_int(unscored, "unscored", minimum=0)
     if len(features) != len(labels) or any(len(f) != len(lab) for f, lab in zip(features, labels)):
         raise ValidationError("features and labels must have one row per window of each recording")
     n_states = int(max(np.max(lab) for lab in labels)) + 1
     beta = penalty * change_point_penalty(sum(len(f) for f in features), tau, n_states)
     paths = [np.asarray(lab, dtype=np.intp) for lab in labels]
     for _ in range(max_iter):
-        costs = state_costs(features, paths, tau)
+        costs = [_unscored_ends(c, unscored) for c in state_costs(features, paths, tau)]
         new = [minimum_description_path(c, beta, min_length) for c in costs]
         if all(np.array_equal(a, b) for a, b in zip(new, paths)):
             break
         paths = new
     return paths, beta
+
+
+def _unscored_ends(costs: np.ndarray, rows: int) -> np.ndarray:
+    """``costs`` with its first and last ``rows`` rows the same (zero) in every allowed state."""
+    if rows == 0 or costs.shape[0] <= 2 * rows:
+        return costs
+    out = costs.copy()
+    for ends in (slice(0, rows), slice(-rows, None)):
+        out[ends] = np.where(np.isfinite(out[ends]), 0.0, np.inf)
+    return out
 
 
 def _kt_code_length(counts: np.ndarray) -> np.ndarray:

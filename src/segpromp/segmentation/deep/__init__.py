@@ -279,8 +279,10 @@ class DeepSegmenter(BaseSegmenter):
         # closer than that share samples, and 2 w / s rows are worth one independent row
         self.autocorrelation_time_ = float(2 * self._horizon())
         min_windows = max(1, math.ceil(self.min_duration_ / self.stride_))
+        # the windows centred within half a window of either end read padding: they do not vote
+        padded = math.ceil(self.window_ / (2 * self.stride_))
         paths, self.penalty_ = segment_states(
-            [f for f, _ in states], [lab for _, lab in states], self.autocorrelation_time_, p["penalty"], min_windows
+            [f for f, _ in states], [lab for _, lab in states], self.autocorrelation_time_, p["penalty"], min_windows, unscored=padded
         )
         # one state draw per half window: chosen over one draw per shortest run and per 2 w / s
         # rows by leave-one-suite-out (benchmarks/segmentation_boundaries.py), h / 2 on every fold
