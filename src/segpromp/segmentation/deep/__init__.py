@@ -18,7 +18,8 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
 4. **Boundaries** (:mod:`segpromp.segmentation.boundaries`). One criterion decides which
    state switches are change points: the state path of minimum description length, with
    every phase at least ``min_duration`` long (default one window). Each state is a Gaussian
-   over the clustered features; a change point costs ``β = log(n / τ) + log(K − 1)`` nats.
+   over the clustered features; a change point costs ``β = log(n / τ) + log(K − 1)`` nats;
+   the windows at either end that read padding cost the same in every state.
    The same criterion one level up groups the path's runs into regimes (a texture of
    alternating states is one phase, named after its most frequent state).
 
