@@ -139,23 +139,21 @@ def spectral_state_labels(
     far[:, 0] &= ind[:, 0] != np.arange(m)
     order = np.argsort(~far, axis=1, kind="stable")[:, :k]
     dist, ind = np.take_along_axis(dist, order, 1), np.take_along_axis(ind, order, 1)
-    weights = None
-    if isinstance(sigma, str) and sigma == "local":
+    if isinstance(sigma, str) and sigma != "local":
+        raise ValidationError(f'sigma must be a positive number, "local" or None, got {sigma!r}')
+    if sigma == "local":
         # Zelnik-Manor & Perona's local scaling: σ_i σ_j, σ_i the distance to i's k-th neighbour
         local = np.maximum(dist[:, -1], np.finfo(float).tiny)
         weights = np.exp(-0.5 * (dist / np.sqrt(local[:, None] * local[ind])) ** 2)
         sigma = float(np.median(local))
-    elif sigma is None:
-        sigma = float(np.median(dist))
-        if sigma <= 0.0:
-            positive = dist[dist > 0]
-            sigma = float(np.median(positive)) if positive.size else 1.0
-    elif isinstance(sigma, str):
-        raise ValidationError(f'sigma must be a positive number, "local" or None, got {sigma!r}')
     else:
-        sigma = check_real(sigma, "sigma", minimum=0.0, strict=True)
-
-    if weights is None:
+        if sigma is None:
+            sigma = float(np.median(dist))
+            if sigma <= 0.0:
+                positive = dist[dist > 0]
+                sigma = float(np.median(positive)) if positive.size else 1.0
+        else:
+            sigma = check_real(sigma, "sigma", minimum=0.0, strict=True)
         weights = np.exp(-0.5 * (dist / sigma) ** 2)  # eq. (2); σ divides first, so no σ² overflows
     rows = np.repeat(np.arange(m), k)
     W = sparse.csr_matrix((weights.ravel(), (rows, ind.ravel())), shape=(m, m))
