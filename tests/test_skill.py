@@ -416,12 +416,12 @@ def test_auto_structure_keeps_the_phases_only_when_significantly_better(monkeypa
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.floats(-5.0, 5.0).filter(lambda d: abs(d) > 1e-3), min_size=1, max_size=9, unique_by=abs), st.booleans())
+@given(st.lists(st.tuples(st.integers(1, 50), st.booleans()), min_size=1, max_size=9, unique_by=lambda pair: pair[0]), st.booleans())
 def test_structure_p_value_is_the_exact_signed_rank_tail(differences, one_infinite):
     """Against every sign flip of the ranks; an infinite error ranks above all finite ones."""
     from segpromp.skill import _paired_p_value
 
-    d = np.array(differences)  # whole - phases
+    d = np.array([size / 10.0 * (1 if positive else -1) for size, positive in differences])  # whole - phases, no ties
     whole = 10.0 + np.maximum(d, 0.0)
     phases = 10.0 + np.maximum(-d, 0.0)
     n_infinite = int(one_infinite)
