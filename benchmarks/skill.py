@@ -1,6 +1,10 @@
 """Skill against one whole-trajectory ProMP: leave-one-out generalisation from a new start.
 
-Usage: ``python benchmarks/skill.py [--quick] [--structure auto|phases|whole] [--out FILE]``
+Usage: ``python benchmarks/skill.py [--quick] [--structure auto|phases|whole] [--structure-rule test|lower_median] [--out FILE]``
+
+``--structure-rule lower_median`` replaces the library's choice in ``structure="auto"`` (the
+phases only where a one-sided Wilcoxon test finds their inner leave-one-out errors lower) by
+the rule it replaced, the structure with the lower median inner error: an ablation.
 
 Grating (12 KUKA demos, pose = xyz + quaternion): for each held-out demo, a ``Skill`` (default
 segmenter, labels never used) and one whole-trajectory ProMP (30 bases, the 7 columns as
@@ -163,9 +167,17 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--quick", action="store_true", help="3 grating folds, 3 folds per EPFL set")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--structure", choices=["auto", "phases", "whole"], default="auto", help="Skill(structure=...) (default auto)")
+    parser.add_argument("--structure-rule", choices=["test", "lower_median"], default="test",
+                        help="how structure='auto' chooses: the library's test, or the lower median (ablation)")
     args = parser.parse_args(argv)
+    if args.structure_rule == "lower_median":
+        import segpromp.skill
+
+        # "p-value" 0 exactly where the phases' median inner error is the lower (ties: phases, as the old rule's min)
+        segpromp.skill._paired_p_value = lambda phases, whole: 0.0 if np.median(phases) <= np.median(whole) else 1.0
     result = {
         "structure": args.structure,
+        "structure_rule": args.structure_rule,
         "grating": grating([0, 4, 8] if args.quick else list(range(12)), args.structure),
         "epfl3d": epfl(3 if args.quick else None, args.structure),
     }
