@@ -101,7 +101,6 @@ from typing import Any
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
-from scipy.special import gammaln
 from scipy.stats import chi2
 
 import segpromp as sp
@@ -228,9 +227,6 @@ def _occupancy(f: dict[str, Any], tau: float | None = None) -> np.ndarray:
     candidates = np.concatenate([[0], np.flatnonzero(z[1:] != z[:-1]) + 1, [n]])
     beta = math.log(max(2.0, n / tau))
 
-    def code(c: np.ndarray) -> np.ndarray:  # Krichevsky–Trofimov code length of counts c (..., K)
-        return gammaln(c.sum(-1) + k / 2) - gammaln(k / 2) - (gammaln(c + 0.5) - gammaln(0.5)).sum(-1)
-
     best = np.full(candidates.size, np.inf)
     best[0] = -beta
     previous = np.zeros(candidates.size, dtype=np.intp)
@@ -239,7 +235,7 @@ def _occupancy(f: dict[str, Any], tau: float | None = None) -> np.ndarray:
         ok = (end - candidates[starts] >= m) & ((candidates[starts] == 0) | (candidates[starts] >= m))
         if j < candidates.size - 1:
             ok &= n - end >= m
-        cost = best[starts] + code((counts[end] - counts[candidates[starts]]) / tau) + beta
+        cost = best[starts] + boundaries._kt_code_length((counts[end] - counts[candidates[starts]]) / tau) + beta
         cost[~ok] = np.inf
         previous[j] = int(np.argmin(cost))
         best[j] = cost[previous[j]]
@@ -344,24 +340,30 @@ def _state_count_path(f: dict[str, Any], n_states: int) -> np.ndarray:
     return cache[n_states]
 
 
-def _description_length(f: dict[str, Any], path: np.ndarray) -> float:
-    """Total code length of a state path: data under the states' Gaussians, change points, the means."""
+def _gaussian_states(f: dict[str, Any], path: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, float]:
+    """A state path's code length without its means: the data under the states' Gaussians (one
+    pooled covariance) and the change points; also the Cholesky factor of that covariance, the
+    states' means (rows of the states used), their effective rows ``n_k / τ``, and ``n / τ``."""
     from sklearn.covariance import LedoitWolf
 
     x = f["features"].astype(np.float64)
-    n, dims = x.shape
+    n = x.shape[0]
     tau = 2.0 * f["horizon"]
     used = np.unique(path)
-    means = np.zeros((int(path.max()) + 1, dims))
-    for k in used:
-        means[k] = x[path == k].mean(axis=0)
-    residual = x - means[path]
-    cov = LedoitWolf(assume_centered=True).fit(residual).covariance_
-    mahalanobis = float(np.einsum("ij,ij->", residual @ np.linalg.inv(cov), residual))
-    switches = int(np.count_nonzero(path[1:] != path[:-1]))
+    means = np.stack([x[path == k].mean(axis=0) for k in used])
+    residual = x - means[np.searchsorted(used, path)]
+    factor = np.linalg.cholesky(LedoitWolf(assume_centered=True).fit(residual).covariance_)
     n_eff = max(2.0, n / tau)
-    beta = boundaries.change_point_penalty(n, tau, used.size)
-    return 0.5 * mahalanobis / tau + 0.5 * n_eff * np.linalg.slogdet(cov)[1] + beta * switches + 0.5 * used.size * dims * math.log(n_eff)
+    switches = int(np.count_nonzero(path[1:] != path[:-1]))
+    data = 0.5 * float(np.sum(np.linalg.solve(factor, residual.T) ** 2)) / tau + n_eff * float(np.sum(np.log(np.diag(factor))))
+    nu = np.array([np.count_nonzero(path == k) for k in used]) / tau
+    return data + boundaries.change_point_penalty(n, tau, used.size) * switches, factor, means, nu, n_eff
+
+
+def _description_length(f: dict[str, Any], path: np.ndarray) -> float:
+    """Total code length of a state path: data under the states' Gaussians, change points, the means (BIC)."""
+    cost, _, means, _, n_eff = _gaussian_states(f, path)
+    return cost + 0.5 * means.size * math.log(n_eff)
 
 
 def _evidence_length(f: dict[str, Any], path: np.ndarray) -> float:
@@ -374,31 +376,14 @@ def _evidence_length(f: dict[str, Any], path: np.ndarray) -> float:
     ``B`` is the between-state scatter of the means less their sampling noise (type-II
     maximum likelihood, eigenvalue by eigenvalue).
     """
-    from sklearn.covariance import LedoitWolf
-
-    x = f["features"].astype(np.float64)
-    n, dims = x.shape
-    tau = 2.0 * f["horizon"]
-    used = np.unique(path)
-    means = np.stack([x[path == k].mean(axis=0) for k in used])
-    index = np.searchsorted(used, path)
-    residual = x - means[index]
-    cov = LedoitWolf(assume_centered=True).fit(residual).covariance_
-    factor = np.linalg.cholesky(cov)
-    white_residual = np.linalg.solve(factor, residual.T).T
-    n_eff = max(2.0, n / tau)
-    switches = int(np.count_nonzero(path[1:] != path[:-1]))
-    data = 0.5 * float(np.sum(white_residual**2)) / tau + 0.5 * n_eff * 2.0 * float(np.sum(np.log(np.diag(factor))))
-    cost = data + boundaries.change_point_penalty(n, tau, used.size) * switches
-    if used.size == 1:
+    cost, factor, means, nu, _ = _gaussian_states(f, path)
+    if len(means) == 1:
         return cost
-    nu = np.array([np.count_nonzero(path == k) for k in used]) / tau
-    centred = np.linalg.solve(factor, (means - x.mean(axis=0)).T).T  # m_k − μ, whitened
-    scatter = (centred * (nu / nu.sum())[:, None]).T @ centred
-    values, vectors = np.linalg.eigh(scatter)
+    centred = np.linalg.solve(factor, (means - f["features"].astype(np.float64).mean(axis=0)).T).T  # m_k − μ, whitened
+    values, vectors = np.linalg.eigh((centred * (nu / nu.sum())[:, None]).T @ centred)
     b = np.maximum(values - np.mean(1.0 / nu), 0.0)
     projected = centred @ vectors
-    for k in range(used.size):
+    for k in range(len(means)):
         cost += 0.5 * float(np.sum(np.log1p(nu[k] * b)) + np.sum(projected[k] ** 2 / (b + 1.0 / nu[k])))
     return cost
 
@@ -450,13 +435,7 @@ def _current_path(f: dict[str, Any]) -> np.ndarray:
 
 def _clustered_with(f: dict[str, Any], **graph: Any) -> np.ndarray:
     """The library's clustering (relative eigengap) on a kNN graph built with other ``graph`` settings."""
-    from segpromp.segmentation.deep import _LANDMARKS, _MAX_STATES, _relative_eigengap
-    from segpromp.segmentation.spectral import spectral_state_labels
-
-    cluster = dict(random_state=0, max_landmarks=_LANDMARKS, max_states=_MAX_STATES, **graph)
-    labels, info = spectral_state_labels(f["features"], **cluster)
-    chosen = _relative_eigengap(info["eigenvalues"])
-    return labels if chosen == info["n_states"] else spectral_state_labels(f["features"], n_states=chosen, **cluster)[0]
+    return cluster_states(f["features"], None, 0, **graph)[0]
 
 
 def _parallel_analysis_count(f: dict[str, Any], n_surrogates: int = 19) -> int:

@@ -212,10 +212,9 @@ def _paired_p_value(phases: np.ndarray, whole: np.ndarray) -> float:
     """
     from scipy.stats import wilcoxon
 
-    pair = np.stack([phases, whole])
-    finite = pair[np.isfinite(pair)]
-    ceiling = 2.0 * float(finite.max(initial=0.0)) + 1.0
-    difference = np.diff(np.where(np.isfinite(pair), pair, ceiling), axis=0)[0]  # whole - phases
+    errors = np.concatenate([phases, whole])
+    ceiling = 2.0 * float(errors[np.isfinite(errors)].max(initial=0.0)) + 1.0
+    difference = np.where(np.isfinite(whole), whole, ceiling) - np.where(np.isfinite(phases), phases, ceiling)
     if not np.any(difference != 0.0):
         return 1.0
     return float(wilcoxon(difference, alternative="greater", zero_method="wilcox").pvalue)

@@ -300,11 +300,14 @@ def _z_scored(recordings: list[np.ndarray]) -> list[np.ndarray]:
     return [(r - mean) / scale for r in recordings]
 
 
-def cluster_states(features: np.ndarray, n_states: int | None, random_state: int) -> tuple[np.ndarray, dict[str, Any]]:
-    """Stage 3's eq. (2) clustering of window features: ``n_states`` states, or the relative eigengap's number when None."""
+def cluster_states(features: np.ndarray, n_states: int | None, random_state: int, **graph: Any) -> tuple[np.ndarray, dict[str, Any]]:
+    """Stage 3's eq. (2) clustering of window features: ``n_states`` states, or the relative eigengap's number when None.
+
+    ``graph``: other settings of :func:`~segpromp.segmentation.spectral.spectral_state_labels`'s graph.
+    """
     from ..spectral import spectral_state_labels
 
-    cluster = dict(random_state=random_state, max_landmarks=_LANDMARKS, max_states=_MAX_STATES)
+    cluster = dict(random_state=random_state, max_landmarks=_LANDMARKS, max_states=_MAX_STATES, **graph)
     labels, info = spectral_state_labels(features, n_states=n_states, **cluster)
     if n_states is None:
         chosen = _relative_eigengap(info["eigenvalues"])
