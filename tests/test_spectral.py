@@ -31,6 +31,11 @@ def test_spectral_state_labels_separates_blobs_and_picks_k_by_eigengap():
     truth = np.repeat([0, 1, 2], 80)
     assert sp.metrics.adjusted_rand(truth, labels) == 1.0
     assert info["sigma"] > 0 and info["eigenvalues"][0] == pytest.approx(0.0, abs=1e-8)
+    v = info["eigenvectors"]
+    assert v.shape == (240, info["eigenvalues"].size)
+    np.testing.assert_allclose(v.T @ v, np.eye(v.shape[1]), atol=1e-8)
+    # the clustered embedding is the first n_states eigenvectors, each row normalised
+    np.testing.assert_allclose(info["embedding"], v[:, :3] / np.linalg.norm(v[:, :3], axis=1, keepdims=True))
 
 
 def test_local_scaling_uses_each_rows_kth_neighbour_distance():

@@ -95,7 +95,8 @@ def spectral_state_labels(
     labels : ndarray of int, shape (T,)
     info : dict
         ``sigma``, ``n_neighbors``, ``n_states``, ``eigenvalues`` (the smallest ones of
-        ``L_sym``), ``landmarks`` (indices) and ``embedding`` (landmark rows).
+        ``L_sym``), ``eigenvectors`` (theirs, landmark rows, in the same order), ``landmarks``
+        (indices) and ``embedding`` (landmark rows).
     """
     h = check_finite_array(features, "features", ndim=2)
     n_steps = h.shape[0]
@@ -124,7 +125,7 @@ def spectral_state_labels(
         # all landmarks identical: one state
         return np.zeros(n_steps, dtype=np.intp), {
             "sigma": 0.0, "n_neighbors": k, "n_states": 1, "eigenvalues": np.zeros(1),
-            "landmarks": landmarks, "embedding": np.zeros((m, 1)),
+            "eigenvectors": np.full((m, 1), 1.0 / np.sqrt(m)), "landmarks": landmarks, "embedding": np.zeros((m, 1)),
         }
 
     # neighbours closer in time than `exclusion` steps are trivial matches (overlapping
@@ -204,7 +205,7 @@ def spectral_state_labels(
         labels = landmark_labels[nearest]
     info = {
         "sigma": sigma, "n_neighbors": k, "n_states": int(n_states), "eigenvalues": eigenvalues,
-        "landmarks": landmarks, "embedding": embedding,
+        "eigenvectors": vectors, "landmarks": landmarks, "embedding": embedding,
     }
     return labels, info
 
