@@ -231,36 +231,3 @@ def test_segmentation_and_embedding_plots(tmp_path) -> None:
         plot_embedding(seg.hidden_states_, window_labels[:-1])
 
 
-
-
-def test_chain_corrected_eigengap_is_flat_on_a_chain_and_finds_a_real_gap() -> None:
-    from segpromp.segmentation.deep import _chain_corrected_eigengap
-
-    # a chain of m nodes: λ_k = 1 − cos(π (k − 1) / (m − 1)); its relative gaps are the correction
-    m, k = 800, np.arange(1, 12)
-    chain = 1.0 - np.cos(np.pi * (k - 1) / (m - 1))
-    ratios = chain[2:] / chain[1:-1]
-    np.testing.assert_allclose(ratios * ((k[1:-1] - 1.0) / k[1:-1]) ** 2, 1.0, rtol=1e-3)
-    # λ3 / λ2 = 4 is the chain's own ratio; λ4 / λ3 = 3 is a gap beyond its 2.25
-    assert _chain_corrected_eigengap(np.array([0.0, 0.01, 0.04, 0.12, 0.15, 0.18])) == 3
-    # the uncorrected relative eigengap would choose 2 here (5 > 3): the correction chooses 3
-    assert _chain_corrected_eigengap(np.array([0.0, 0.01, 0.05, 0.15, 0.18, 0.2])) == 3
-    assert _chain_corrected_eigengap(np.array([0.0, 0.01])) == 1
-
-
-def test_a_drifting_trajectory_has_the_chain_spectrum_and_recurring_states_beat_it() -> None:
-    from segpromp.segmentation.deep import cluster_states
-    from segpromp.segmentation.spectral import spectral_state_labels
-
-    rng = np.random.default_rng(0)
-    drift = np.cumsum(rng.standard_normal((3000, 30)), axis=0)  # no state recurs
-    lam = spectral_state_labels(drift, random_state=0, max_landmarks=800, max_states=10)[1]["eigenvalues"]
-    k = np.arange(2, 6)
-    corrected = lam[2:6] / lam[1:5] * ((k - 1.0) / k) ** 2
-    assert np.all(np.abs(corrected - 1.0) < 0.15), corrected
-    # four states, each visited three times in a shuffled order, with noise
-    means = 4.0 * rng.standard_normal((4, 30))
-    order = rng.permutation(np.repeat(np.arange(4), 3))
-    features = np.concatenate([means[s] + rng.standard_normal((250, 30)) for s in order])
-    labels, info = cluster_states(features, None, 0)
-    assert info["n_states"] == 4

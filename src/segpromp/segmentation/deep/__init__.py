@@ -13,8 +13,7 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    hidden states (averaged over one window) joined with raw descriptors at the same centres
    (phase-invariant amplitude, local level, slope and spread), each block scaled to a total
    variance of 1, are clustered on a Gaussian-affinity kNN graph; the number of states is
-   the relative eigengap of the normalised Laplacian over the one of a drifting trajectory
-   without states (a chain graph), ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``. All
+   the relative eigengap of the normalised Laplacian, ``argmax_K λ_{K+1} / λ_K``. All
    recordings are clustered together, so a state means the same in each.
 4. **Boundaries** (:mod:`segpromp.segmentation.boundaries`). One criterion decides which
    state switches are change points: the state path of minimum description length, with
@@ -91,7 +90,7 @@ class DeepSegmenter(BaseSegmenter):
     ----------
     n_states : int, optional
         Number of states to cluster into (an upper bound on ``n_states_``, see
-        :class:`~segpromp.segmentation.base.BaseSegmenter`); chosen by the chain-corrected eigengap when None.
+        :class:`~segpromp.segmentation.base.BaseSegmenter`); chosen by the relative eigengap when None.
     window : int, optional
         Window length in steps; the dominant period (at least 8) when None.
     min_duration : int, optional
@@ -302,7 +301,7 @@ def _z_scored(recordings: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def cluster_states(features: np.ndarray, n_states: int | None, random_state: int, **graph: Any) -> tuple[np.ndarray, dict[str, Any]]:
-    """Stage 3's eq. (2) clustering of window features: ``n_states`` states, or the chain-corrected eigengap's number when None.
+    """Stage 3's eq. (2) clustering of window features: ``n_states`` states, or the relative eigengap's number when None.
 
     ``graph``: other settings of :func:`~segpromp.segmentation.spectral.spectral_state_labels`'s graph.
     """
@@ -311,23 +310,16 @@ def cluster_states(features: np.ndarray, n_states: int | None, random_state: int
     cluster = dict(random_state=random_state, max_landmarks=_LANDMARKS, max_states=_MAX_STATES, **graph)
     labels, info = spectral_state_labels(features, n_states=n_states, **cluster)
     if n_states is None:
-        chosen = _chain_corrected_eigengap(info["eigenvalues"])
+        chosen = _relative_eigengap(info["eigenvalues"])
         if chosen != info["n_states"]:
             labels, info = spectral_state_labels(features, n_states=chosen, **cluster)
     return labels, info
 
 
-def _chain_corrected_eigengap(eigenvalues: np.ndarray) -> int:
-    """Number of states ``K >= 2`` maximising ``(λ_{K+1} / λ_K) / (K / (K − 1))²`` (1 when fewer than 3 eigenvalues).
-
-    The relative eigengap over the one that a trajectory without recurring states has: its
-    rows drift along one curve, so its graph is a chain, whose normalised Laplacian has
-    ``λ_k ∝ (k − 1)²`` and therefore ``λ_{K+1} / λ_K = (K / (K − 1))²`` (4 at ``K = 2``) without any
-    state in the data.
-    """
+def _relative_eigengap(eigenvalues: np.ndarray) -> int:
+    """Number of states ``K >= 2`` maximising ``λ_{K+1} / λ_K`` (1 when fewer than 3 eigenvalues)."""
     lam = np.asarray(eigenvalues, dtype=np.float64)
     if lam.size < 3:
         return 1
-    k = np.arange(2, lam.size, dtype=np.float64)
     ratios = lam[2:] / np.maximum(lam[1:-1], 1e-3)
-    return int(np.argmax(ratios * ((k - 1.0) / k) ** 2)) + 2
+    return int(np.argmax(ratios)) + 2
