@@ -14,6 +14,22 @@ is kept, and each variant below replaces only what turns them into change points
   (α = 0.01), solved exactly (ruptures ``KernelCPD(kernel="linear")``);
 * ``occupancy``: regimes as distributions over the window states (Krichevsky–Trofimov code of
   each segment's state counts over ``τ = h / 2`` windows, ``log(n / τ)`` per change point);
+* ``relative_eigengap``: the library's number of states, ``argmax_K λ_{K+1} / λ_K``, recomputed here
+  with k-means seeded 0 like the other state-count variants (``current`` uses the fit's own seed);
+* ``chain_corrected_eigengap``: the relative gap over the one of a drifting trajectory without
+  states, whose graph is a chain: ``λ_k ∝ (k − 1)²``, so ``λ_{K+1} / λ_K = (K / (K − 1))²`` (4 at two
+  states) with no state in the data (the JSON's ``chain_null_check``: the ratios of a 30-D Brownian
+  trajectory's graph, next to the chain's); then the current path;
+* ``recursive_chain_split``: the library's states, then each state split again (its own rows' graph)
+  while its chain-corrected gap is above 1, i.e. beyond what a drift gives, into that gap's number
+  (at most ten states in all); then the current path;
+* ``power_law_eigengap``: the relative gap over the one of the spectrum's own power-law trend,
+  ``λ_k ∝ (k − 1)^a`` fitted by least squares on ``log λ`` (the chain is ``a = 2``), then the current path;
+* ``self_tuning_rotation``: Zelnik-Manor & Perona's (2004) number of states: the ``K`` whose first
+  ``K`` eigenvectors are best aligned, after the best rotation, with ``K`` indicator vectors (the
+  least cost ``Σ_ij Z_ij² / max_j Z_ij²``, as their quality ``1 − (J / m − 1) / K``), then the current path;
+* ``state_count_medoid``: the ``K = 1 .. 10`` whose current path agrees best (symmetric covering,
+  summed) with the paths of the other nine: the medoid of the ten segmentations;
 * ``states_4``, ``states_10``: four or ten states instead of the relative eigengap, then the current path
   (ten: the most the eigengap may choose; the path and its regimes then decide what is a phase);
 * ``edges_scored``: the current path with the windows within half a window of either end (which
@@ -80,7 +96,7 @@ is kept, and each variant below replaces only what turns them into change points
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
   number of states can reach with these features and this path. The JSON's ``state_counts`` lists,
-  per suite and recording, the relative eigengap's number of states next to this best one, and the
+  per suite and recording, the library's number of states next to this best one, and the
   spectrum's ``λ_1 .. λ_3`` that the eigengap read.
 
 Prints one JSON document and a Markdown table (covering, found/true change points per suite).
@@ -112,7 +128,7 @@ from segpromp.segmentation.features import standardised_block
 from segpromp.segmentation.metrics import covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
-VARIANTS = ("current", "path_only", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "states_10", "edges_scored", "suss_window",
+VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigengap", "recursive_chain_split", "power_law_eigengap", "self_tuning_rotation", "state_count_medoid", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "states_10", "edges_scored", "suss_window",
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
@@ -388,11 +404,106 @@ def _evidence_length(f: dict[str, Any], path: np.ndarray) -> float:
     return cost
 
 
-def _spectrum(f: dict[str, Any]) -> np.ndarray:
-    """The smallest eigenvalues of the clustering's normalised Laplacian (kept in ``f``)."""
+def _spectrum(f: dict[str, Any], vectors: bool = False) -> np.ndarray:
+    """The smallest eigenvalues of the clustering's normalised Laplacian, or their eigenvectors (kept in ``f``)."""
     if "spectrum" not in f:
-        f["spectrum"] = spectral_state_labels(f["features"], random_state=0, max_landmarks=800, max_states=10)[1]["eigenvalues"]
-    return f["spectrum"]
+        info = spectral_state_labels(f["features"], random_state=0, max_landmarks=800, max_states=10)[1]
+        f["spectrum"], f["eigenvectors"] = info["eigenvalues"], info["eigenvectors"]
+    return f["eigenvectors"] if vectors else f["spectrum"]
+
+
+def _corrected_gaps(eigenvalues: np.ndarray, exponent: float | None) -> np.ndarray:
+    """``(λ_{K+1} / λ_K) ((K − 1) / K)^a`` for ``K = 2, 3, ...``: ``a = 0`` the relative gap, ``a = 2`` the
+    chain correction, ``None`` the exponent of a least-squares fit ``log λ_k ≈ c + a log(k − 1)``."""
+    lam = np.maximum(eigenvalues, 1e-3)
+    k = np.arange(2, lam.size, dtype=np.float64)
+    if exponent is None:
+        exponent = float(np.polyfit(np.log(np.arange(1, lam.size)), np.log(lam[1:]), 1)[0])
+    return lam[2:] / lam[1:-1] * ((k - 1.0) / k) ** exponent
+
+
+def _relative_eigengap(f: dict[str, Any], exponent: float | None = 0.0) -> int:
+    """The number of states ``K >= 2`` with the largest :func:`_corrected_gaps`."""
+    return int(np.argmax(_corrected_gaps(_spectrum(f), exponent))) + 2
+
+
+def _chain_null_check(n: int = 3000, dims: int = 30) -> dict[str, list[float]]:
+    """The relative gaps ``λ_{K+1} / λ_K`` of a drifting trajectory's graph (Brownian, no state recurs) and of a chain."""
+    x = np.cumsum(np.random.default_rng(0).standard_normal((n, dims)), axis=0)
+    lam = spectral_state_labels(x, random_state=0, max_landmarks=800, max_states=10)[1]["eigenvalues"]
+    k = np.arange(2, lam.size, dtype=np.float64)
+    return {"brownian": [round(float(v), 3) for v in lam[2:] / lam[1:-1]], "chain": [round(float(v), 3) for v in (k / (k - 1.0)) ** 2]}
+
+
+def _recursive_chain_split(f: dict[str, Any], max_states: int = 10) -> np.ndarray:
+    """The library's states, each split while its own graph's chain-corrected gap exceeds 1 (at most ``max_states``)."""
+    x, labels = f["features"], np.array(f["labels"])
+    queue = list(np.unique(labels))
+    while queue and labels.max() + 1 < max_states:
+        state = queue.pop(0)
+        rows = np.flatnonzero(labels == state)
+        if rows.size < 2 * _min_run(f):
+            continue
+        lam = spectral_state_labels(x[rows], random_state=0, max_landmarks=800, max_states=max_states - labels.max())[1]["eigenvalues"]
+        score = _corrected_gaps(lam, 2.0)
+        if score.size == 0 or score.max() <= 1.0:
+            continue
+        n_split = int(np.argmax(score)) + 2
+        split = spectral_state_labels(x[rows], n_states=n_split, random_state=0, max_landmarks=800)[0]
+        new = labels.max() + np.arange(1, n_split)
+        for j in range(1, n_split):
+            labels[rows[split == j]] = new[j - 1]
+        queue += [state, *new]
+    return labels
+
+
+def _rotation_cost(theta: np.ndarray, x: np.ndarray, pairs: list[tuple[int, int]]) -> tuple[float, np.ndarray]:
+    """Zelnik-Manor & Perona's alignment cost ``Σ_ij Z_ij² / M_i²`` of ``Z = X R(θ)`` (Givens angles ``θ``) and its gradient."""
+    c = x.shape[1]
+    givens, derivatives = [], []
+    for (i, j), t in zip(pairs, theta):
+        g, d = np.eye(c), np.zeros((c, c))
+        g[[i, j], [i, j]], g[i, j], g[j, i] = math.cos(t), -math.sin(t), math.sin(t)
+        d[[i, j], [i, j]], d[i, j], d[j, i] = -math.sin(t), -math.cos(t), math.cos(t)
+        givens.append(g)
+        derivatives.append(d)
+    left, right = [np.eye(c)], [np.eye(c)]
+    for g, h in zip(givens, givens[::-1]):
+        left.append(left[-1] @ g)
+        right.append(h @ right[-1])
+    right = right[::-1]
+    z = x @ left[-1]
+    rows, top = np.arange(len(z)), np.argmax(z**2, axis=1)
+    m2 = z[rows, top] ** 2
+    gradient = np.empty(len(pairs))
+    for k, d in enumerate(derivatives):
+        dz = x @ (left[k] @ d @ right[k + 1])
+        dm2 = 2.0 * z[rows, top] * dz[rows, top]
+        gradient[k] = np.sum(2.0 * z * dz / m2[:, None] - z**2 * (dm2 / m2**2)[:, None])
+    return float(np.sum(z**2 / m2[:, None])), gradient
+
+
+def _self_tuning_count(f: dict[str, Any], restarts: int = 4) -> int:
+    """The number of states whose eigenvectors align best with indicator vectors (Zelnik-Manor & Perona 2004)."""
+    from itertools import combinations
+
+    from scipy.optimize import minimize
+
+    vectors, quality = _spectrum(f, vectors=True), {}
+    for c in range(2, min(11, vectors.shape[1] + 1)):
+        x, pairs = vectors[:, :c], list(combinations(range(c), 2))
+        starts = [np.zeros(len(pairs))] + [np.random.RandomState(s).uniform(-np.pi, np.pi, len(pairs)) for s in range(1, restarts)]
+        cost = min(minimize(_rotation_cost, t0, args=(x, pairs), jac=True, method="L-BFGS-B", options={"maxiter": 300}).fun for t0 in starts)
+        quality[c] = 1.0 - (cost / len(x) - 1.0) / c
+    return max(quality, key=quality.get)
+
+
+def _medoid_count(f: dict[str, Any], n: int) -> int:
+    """The ``K = 1 .. 10`` whose current path agrees best with the other nine (symmetric covering, summed)."""
+    steps = [_steps(_state_count_path(f, k), n, f["stride"]) for k in STATE_COUNTS]
+    agreement = np.array([[0.5 * (covering(a, b, n) + covering(b, a, n)) for b in steps] for a in steps])
+    np.fill_diagonal(agreement, 0.0)
+    return STATE_COUNTS[int(np.argmax(agreement.sum(axis=1)))]
 
 
 def _absolute_eigengap(f: dict[str, Any]) -> int:
@@ -484,9 +595,18 @@ def _feature_period(f: dict[str, Any]) -> np.ndarray:
     return boundaries.segment_states([smooth], [labels], 2.0 * (h + p), 1.0, m)[0][0]
 
 
-def _variant(name: str, f: dict[str, Any]) -> np.ndarray:
+def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
     if name in ("current", "suss_window"):
         return _current_path(f)
+    if name in ("relative_eigengap", "chain_corrected_eigengap", "power_law_eigengap"):
+        exponent = {"relative_eigengap": 0.0, "chain_corrected_eigengap": 2.0, "power_law_eigengap": None}[name]
+        return _state_count_path(f, _relative_eigengap(f, exponent))
+    if name == "recursive_chain_split":
+        return _path(f, _recursive_chain_split(f))
+    if name == "self_tuning_rotation":
+        return _state_count_path(f, _self_tuning_count(f))
+    if name == "state_count_medoid":
+        return _state_count_path(f, _medoid_count(f, n))
     if name == "path_only":
         return _state_path(f)
     if name == "penalty_x3":
@@ -576,12 +696,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 candidates = [_steps(_state_count_path(f, k), x.shape[0], f["stride"]) for k in STATE_COUNTS]
                 best = int(np.argmax([covering(truth, c, x.shape[0]) for c in candidates]))
                 found = candidates[best]
-                counts = state_counts.setdefault(suite, {"relative_eigengap": [], "best": [], "lambda_1_to_3": []})
-                counts["relative_eigengap"].append(int(np.max(f["labels"])) + 1)
+                counts = state_counts.setdefault(suite, {"library": [], "best": [], "lambda_1_to_3": []})
+                counts["library"].append(int(np.max(f["labels"])) + 1)
                 counts["best"].append(STATE_COUNTS[best])
                 counts["lambda_1_to_3"].append([round(float(v), 5) for v in _spectrum(f)[1:4]])
             else:
-                found = _steps(_variant(variant, f), x.shape[0], f["stride"])
+                found = _steps(_variant(variant, f, x.shape[0]), x.shape[0], f["stride"])
             entry = per_suite.setdefault(suite, {"covering": 0.0, "n": 0, "found": 0, "true": 0})
             entry["covering"] += covering(truth, found, x.shape[0])
             entry["n"] += 1
@@ -590,7 +710,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         results[variant] = {s: {"covering": e["covering"] / e["n"], "found": e["found"], "true": e["true"]} for s, e in per_suite.items()}
         print(f"[boundaries bench] {variant} done", file=sys.stderr)
     out = emit({"quick": args.quick, "variants": results, "state_counts": state_counts,
-                "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS)}, args.out)
+                "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),
+                "chain_null_check": _chain_null_check()}, args.out)
     table = ["| variant | " + " | ".join(SUITES) + " |", "|---" * (len(SUITES) + 1) + "|"]
     for variant, suites in results.items():
         table.append(f"| {variant} | " + " | ".join(f"{suites[s]['covering']:.3f} ({suites[s]['found']}/{suites[s]['true']})" for s in SUITES) + " |")
