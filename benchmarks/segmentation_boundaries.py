@@ -407,7 +407,8 @@ def _evidence_length(f: dict[str, Any], path: np.ndarray) -> float:
 def _spectrum(f: dict[str, Any], vectors: bool = False) -> np.ndarray:
     """The smallest eigenvalues of the clustering's normalised Laplacian, or their eigenvectors (kept in ``f``)."""
     if "spectrum" not in f:
-        info = spectral_state_labels(f["features"], random_state=0, max_landmarks=800, max_states=10)[1]
+        # n_states=1: only the spectrum is read, so no k-means runs
+        info = spectral_state_labels(f["features"], n_states=1, random_state=0, max_landmarks=800, max_states=10)[1]
         f["spectrum"], f["eigenvectors"] = info["eigenvalues"], info["eigenvectors"]
     return f["eigenvectors"] if vectors else f["spectrum"]
 
@@ -430,7 +431,7 @@ def _relative_eigengap(f: dict[str, Any], exponent: float | None = 0.0) -> int:
 def _chain_null_check(n: int = 3000, dims: int = 30) -> dict[str, list[float]]:
     """The relative gaps ``λ_{K+1} / λ_K`` of a drifting trajectory's graph (Brownian, no state recurs) and of a chain."""
     x = np.cumsum(np.random.default_rng(0).standard_normal((n, dims)), axis=0)
-    lam = spectral_state_labels(x, random_state=0, max_landmarks=800, max_states=10)[1]["eigenvalues"]
+    lam = spectral_state_labels(x, n_states=1, random_state=0, max_landmarks=800, max_states=10)[1]["eigenvalues"]
     k = np.arange(2, lam.size, dtype=np.float64)
     return {"brownian": [round(float(v), 3) for v in lam[2:] / lam[1:-1]], "chain": [round(float(v), 3) for v in (k / (k - 1.0)) ** 2]}
 
@@ -444,7 +445,7 @@ def _recursive_chain_split(f: dict[str, Any], max_states: int = 10) -> np.ndarra
         rows = np.flatnonzero(labels == state)
         if rows.size < 2 * _min_run(f):
             continue
-        lam = spectral_state_labels(x[rows], random_state=0, max_landmarks=800, max_states=max_states - labels.max())[1]["eigenvalues"]
+        lam = spectral_state_labels(x[rows], n_states=1, random_state=0, max_landmarks=800, max_states=max_states - labels.max())[1]["eigenvalues"]
         score = _corrected_gaps(lam, 2.0)
         if score.size == 0 or score.max() <= 1.0:
             continue
