@@ -93,6 +93,14 @@ is kept, and each variant below replaces only what turns them into change points
   window, the motion is made of repeated instances longer than the window (the test picked a
   harmonic), so the features are averaged over ``p`` rows, clustered again, and the current path is
   taken with ``τ = 2 (h + p)`` and every phase at least ``p`` rows (no regimes); elsewhere the current path;
+* ``descriptors_one_window``: the raw descriptors' level, slope and spread over one whole window
+  (the dominant period: they no longer follow the oscillation's phase) instead of ``2 s`` steps,
+  clustered again as the library clusters, then the current path;
+* ``no_temporal_edges``: the library's clustering on the kNN graph alone, without the edges
+  between consecutive windows (whose chain biases the eigengap towards two states), then the current path;
+* ``step_or_ramp_merge``: the current path, then neighbouring runs joined while one straight
+  line in time codes their whitened features no worse than a step plus ``β`` (a drift through
+  one phase is a line);
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
   number of states can reach with these features and this path. The JSON's ``state_counts`` lists,
@@ -132,7 +140,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "best_state_count")
+            "feature_period", "descriptors_one_window", "no_temporal_edges", "step_or_ramp_merge", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
@@ -596,6 +604,60 @@ def _feature_period(f: dict[str, Any]) -> np.ndarray:
     return boundaries.segment_states([smooth], [labels], 2.0 * (h + p), 1.0, m)[0][0]
 
 
+def _descriptors_one_window(f: dict[str, Any]) -> dict[str, Any]:
+    """The stage-4 input with the raw descriptors' level, slope and spread over one whole window
+    (one period of the dominant oscillation, so that they do not follow its phase) instead of ``2 s`` steps."""
+    from segpromp.segmentation.deep import _z_scored
+    from segpromp.segmentation.features import local_descriptors
+
+    x = np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)
+    w0 = max(2, f["stride"])
+    raw = local_descriptors(_z_scored([x]), w0, median_sizes=(4 * w0 + 1,), scales=(f["window"],))[0][:: f["stride"]]
+    learned = f["features"][:, : f["n_learned"]]
+    rows = min(len(raw), len(learned))
+    features = np.concatenate([learned[:rows], standardised_block(raw[:rows])], axis=1)
+    return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
+
+
+def _step_or_ramp(f: dict[str, Any], path: np.ndarray) -> np.ndarray:
+    """``path`` with two neighbouring runs joined while one straight line in time codes their features
+    no worse than the two runs' means plus the change point.
+
+    Both models have two parameters per feature (two means; a level and a slope), so the
+    comparison is of their residuals alone, in the coordinates whitened by the pooled
+    within-state covariance, ``½ (RSS_line − RSS_step) / τ`` against ``β``: a drift through one
+    phase (a chain split) is a line, a change of phase is a step. The weakest change point is
+    joined first, then the test is repeated.
+    """
+    from sklearn.covariance import LedoitWolf
+
+    x = f["features"].astype(np.float64)
+    n, tau = x.shape[0], 2.0 * f["horizon"]
+    states = np.unique(path, return_inverse=True)[1]
+    means = np.stack([x[states == k].mean(axis=0) for k in range(states.max() + 1)])
+    cov = LedoitWolf(assume_centered=True).fit(x - means[states]).covariance_
+    white = np.linalg.solve(np.linalg.cholesky(cov + 1e-9 * np.trace(cov) / cov.shape[0] * np.eye(cov.shape[0])), x.T).T
+    beta = boundaries.change_point_penalty(n, tau, states.max() + 1)
+    edges = [0, *(np.flatnonzero(path[1:] != path[:-1]) + 1).tolist(), n]
+
+    def gain(a: int, b: int, c: int) -> float:
+        step = sum(float(np.sum((white[i:j] - white[i:j].mean(axis=0)) ** 2)) for i, j in ((a, b), (b, c)))
+        design = np.c_[np.ones(c - a), np.arange(c - a) - (c - a - 1) / 2.0]
+        line = float(np.sum((white[a:c] - design @ np.linalg.lstsq(design, white[a:c], rcond=None)[0]) ** 2))
+        return 0.5 * (line - step) / tau
+
+    while len(edges) > 2:
+        gains = [gain(edges[i - 1], edges[i], edges[i + 1]) for i in range(1, len(edges) - 1)]
+        weakest = int(np.argmin(gains))
+        if gains[weakest] > beta:
+            break
+        del edges[weakest + 1]
+    joined = np.zeros(n, dtype=np.intp)
+    for run, start in enumerate(edges[1:-1], start=1):
+        joined[start:] = run
+    return joined
+
+
 def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
     if name in ("current", "suss_window"):
         return _current_path(f)
@@ -653,6 +715,13 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return _path(f, _clustered_with(f, exclusion=int(2 * f["horizon"]), temporal=name == "states_exclusion_2h"))
     if name == "states_parallel_analysis":
         return _state_count_path(f, _parallel_analysis_count(f))
+    if name == "descriptors_one_window":
+        g = _descriptors_one_window(f)
+        return _path(g, g["labels"])
+    if name == "no_temporal_edges":
+        return _path(f, _clustered_with(f, temporal=False))
+    if name == "step_or_ramp_merge":
+        return _step_or_ramp(f, _current_path(f))
     if name == "states_local_scaling":
         return _path(f, _clustered_with(f, sigma="local"))
     if name == "micro_states_occupancy":
@@ -693,6 +762,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         fits = suss if variant == "suss_window" else default
         per_suite: dict[str, dict[str, float]] = {}
         for (suite, _, x, truth), f in zip(items, fits):
+            f["recording"] = x
             if variant == "best_state_count":
                 candidates = [_steps(_state_count_path(f, k), x.shape[0], f["stride"]) for k in STATE_COUNTS]
                 best = int(np.argmax([covering(truth, c, x.shape[0]) for c in candidates]))
