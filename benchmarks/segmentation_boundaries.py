@@ -103,7 +103,8 @@ is kept, and each variant below replaces only what turns them into change points
   one phase is a line);
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
-  number of states can reach with these features and this path. The JSON's ``state_counts`` lists,
+  number of states can reach with these features and this path (the Markdown adds the covering of each
+  suite with one number of states for all its recordings). The JSON's ``state_counts`` lists,
   per suite and recording, the library's number of states next to this best one, and the
   spectrum's ``λ_1 .. λ_3`` that the eigengap read.
 
@@ -765,9 +766,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f["recording"] = x
             if variant == "best_state_count":
                 candidates = [_steps(_state_count_path(f, k), x.shape[0], f["stride"]) for k in STATE_COUNTS]
-                best = int(np.argmax([covering(truth, c, x.shape[0]) for c in candidates]))
+                coverings = [covering(truth, c, x.shape[0]) for c in candidates]
+                best = int(np.argmax(coverings))
                 found = candidates[best]
-                counts = state_counts.setdefault(suite, {"library": [], "best": [], "lambda_1_to_3": []})
+                counts = state_counts.setdefault(suite, {"library": [], "best": [], "lambda_1_to_3": [], "covering_by_count": []})
+                counts["covering_by_count"].append([round(float(c), 4) for c in coverings])
                 counts["library"].append(int(np.max(f["labels"])) + 1)
                 counts["best"].append(STATE_COUNTS[best])
                 counts["lambda_1_to_3"].append([round(float(v), 5) for v in _spectrum(f)[1:4]])
@@ -786,6 +789,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     table = ["| variant | " + " | ".join(SUITES) + " |", "|---" * (len(SUITES) + 1) + "|"]
     for variant, suites in results.items():
         table.append(f"| {variant} | " + " | ".join(f"{suites[s]['covering']:.3f} ({suites[s]['found']}/{suites[s]['true']})" for s in SUITES) + " |")
+    if state_counts:  # one number of states for every recording: what each suite would get
+        table += ["", "| states | " + " | ".join(SUITES) + " |", "|---" * (len(SUITES) + 1) + "|"]
+        for j, k in enumerate(STATE_COUNTS):
+            table.append(f"| {k} | " + " | ".join(f"{np.mean([c[j] for c in state_counts[s]['covering_by_count']]):.3f}" for s in SUITES) + " |")
     emit_table(table, args.out)
     return out
 
