@@ -101,6 +101,9 @@ is kept, and each variant below replaces only what turns them into change points
 * ``step_or_ramp_merge``: the current path, then neighbouring runs joined while one straight
   line in time codes their whitened features no worse than a step plus ``β`` (a drift through
   one phase is a line);
+* ``recurring_states``: the smallest number of states ``K = 1 .. 10`` whose current path has the
+  most states that occur in two runs or more (activities alternate; a drift through one phase
+  splits it into states that occur once), then that path;
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
   number of states can reach with these features and this path (the Markdown adds the covering of each
@@ -141,7 +144,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "no_temporal_edges", "step_or_ramp_merge", "best_state_count")
+            "feature_period", "descriptors_one_window", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
@@ -659,6 +662,12 @@ def _step_or_ramp(f: dict[str, Any], path: np.ndarray) -> np.ndarray:
     return joined
 
 
+def _recurring_states(path: np.ndarray) -> int:
+    """How many states of ``path`` occur in two runs or more."""
+    starts = np.r_[0, np.flatnonzero(path[1:] != path[:-1]) + 1]
+    return int(np.count_nonzero(np.bincount(path[starts]) >= 2))
+
+
 def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
     if name in ("current", "suss_window"):
         return _current_path(f)
@@ -716,6 +725,8 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return _path(f, _clustered_with(f, exclusion=int(2 * f["horizon"]), temporal=name == "states_exclusion_2h"))
     if name == "states_parallel_analysis":
         return _state_count_path(f, _parallel_analysis_count(f))
+    if name == "recurring_states":
+        return _state_count_path(f, min(STATE_COUNTS, key=lambda k: (-_recurring_states(_state_count_path(f, k)), k)))
     if name == "descriptors_one_window":
         g = _descriptors_one_window(f)
         return _path(g, g["labels"])
