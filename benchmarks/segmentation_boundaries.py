@@ -104,6 +104,10 @@ is kept, and each variant below replaces only what turns them into change points
 * ``recurring_states``: the smallest number of states ``K = 1 .. 10`` whose current path has the
   most states that occur in two runs or more (activities alternate; a drift through one phase
   splits it into states that occur once), then that path;
+* ``view_agreement``: the number of states ``K = 2 .. 10`` at which the two views of the
+  features, the learned block alone and the raw descriptors alone, each clustered into ``K``
+  states and put through the current path, agree best (a state that both views see is real; a
+  chain split falls at a different place in each), then the current path at that ``K``;
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
   number of states can reach with these features and this path (the Markdown adds the covering of each
@@ -144,7 +148,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "best_state_count")
+            "feature_period", "descriptors_one_window", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
@@ -668,6 +672,16 @@ def _recurring_states(path: np.ndarray) -> int:
     return int(np.count_nonzero(np.bincount(path[starts]) >= 2))
 
 
+def _view_agreement_count(f: dict[str, Any], n: int) -> int:
+    """The ``K = 2 .. 10`` at which the learned block alone and the raw descriptors alone, each clustered into
+    ``K`` states and put through the current path, agree best (symmetric covering of their change points)."""
+    views = (f["features"][:, : f["n_learned"]], f["features"][:, f["n_learned"] :])
+    counts = [k for k in STATE_COUNTS if k > 1]
+    found = [[_steps(_path(dict(f, features=v), cluster_states(v, k, 0)[0]), n, f["stride"]) for k in counts] for v in views]
+    agreement = [0.5 * (covering(a, b, n) + covering(b, a, n)) for a, b in zip(*found)]
+    return counts[int(np.argmax(agreement))]
+
+
 def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
     if name in ("current", "suss_window"):
         return _current_path(f)
@@ -727,6 +741,8 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return _state_count_path(f, _parallel_analysis_count(f))
     if name == "recurring_states":
         return _state_count_path(f, min(STATE_COUNTS, key=lambda k: (-_recurring_states(_state_count_path(f, k)), k)))
+    if name == "view_agreement":
+        return _state_count_path(f, _view_agreement_count(f, n))
     if name == "descriptors_one_window":
         g = _descriptors_one_window(f)
         return _path(g, g["labels"])
