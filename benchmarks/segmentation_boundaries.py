@@ -515,10 +515,15 @@ def _self_tuning_count(f: dict[str, Any], restarts: int = 4) -> int:
     return max(quality, key=quality.get)
 
 
+def _agreement(a: np.ndarray, b: np.ndarray, n: int) -> float:
+    """How well two segmentations of ``n`` steps agree: their covering of each other, averaged."""
+    return 0.5 * (covering(a, b, n) + covering(b, a, n))
+
+
 def _medoid_count(f: dict[str, Any], n: int) -> int:
     """The ``K = 1 .. 10`` whose current path agrees best with the other nine (symmetric covering, summed)."""
     steps = [_steps(_state_count_path(f, k), n, f["stride"]) for k in STATE_COUNTS]
-    agreement = np.array([[0.5 * (covering(a, b, n) + covering(b, a, n)) for b in steps] for a in steps])
+    agreement = np.array([[_agreement(a, b, n) for b in steps] for a in steps])
     np.fill_diagonal(agreement, 0.0)
     return STATE_COUNTS[int(np.argmax(agreement.sum(axis=1)))]
 
@@ -637,15 +642,11 @@ def _step_or_ramp(f: dict[str, Any], path: np.ndarray) -> np.ndarray:
     phase (a chain split) is a line, a change of phase is a step. The weakest change point is
     joined first, then the test is repeated.
     """
-    from sklearn.covariance import LedoitWolf
-
     x = f["features"].astype(np.float64)
     n, tau = x.shape[0], 2.0 * f["horizon"]
-    states = np.unique(path, return_inverse=True)[1]
-    means = np.stack([x[states == k].mean(axis=0) for k in range(states.max() + 1)])
-    cov = LedoitWolf(assume_centered=True).fit(x - means[states]).covariance_
-    white = np.linalg.solve(np.linalg.cholesky(cov + 1e-9 * np.trace(cov) / cov.shape[0] * np.eye(cov.shape[0])), x.T).T
-    beta = boundaries.change_point_penalty(n, tau, states.max() + 1)
+    _, factor, means, _, _ = _gaussian_states(f, path)
+    white = np.linalg.solve(factor, x.T).T
+    beta = boundaries.change_point_penalty(n, tau, len(means))
     edges = [0, *(np.flatnonzero(path[1:] != path[:-1]) + 1).tolist(), n]
 
     def gain(a: int, b: int, c: int) -> float:
@@ -678,7 +679,7 @@ def _view_agreement_count(f: dict[str, Any], n: int) -> int:
     views = (f["features"][:, : f["n_learned"]], f["features"][:, f["n_learned"] :])
     counts = [k for k in STATE_COUNTS if k > 1]
     found = [[_steps(_path(dict(f, features=v), cluster_states(v, k, 0)[0]), n, f["stride"]) for k in counts] for v in views]
-    agreement = [0.5 * (covering(a, b, n) + covering(b, a, n)) for a, b in zip(*found)]
+    agreement = [_agreement(a, b, n) for a, b in zip(*found)]
     return counts[int(np.argmax(agreement))]
 
 
