@@ -118,6 +118,41 @@ def test_refine_boundaries_moves_only_where_two_lines_fit():
         refine_boundaries(y, [340], radius=15, max_misfit=-1.0)
 
 
+def test_gaussian_cost_places_a_change_of_spread_that_two_lines_cannot():
+    """Same mean, three times the spread after step 400: the residual of two lines hardly depends
+    on the split, the two Gaussians' likelihood peaks at it."""
+    rng = np.random.RandomState(0)
+    y = np.concatenate([rng.normal(size=(400, 2)), 3.0 * rng.normal(size=(400, 2))])
+    assert abs(int(refine_boundaries(y, [360], radius=60, cost="gaussian")[0]) - 400) <= 5
+    assert abs(int(refine_boundaries(y, [360], radius=60)[0]) - 400) > 5
+    with pytest.raises(ValidationError, match="cost"):
+        refine_boundaries(y, [360], radius=60, cost="normal")
+    with pytest.raises(ValidationError, match="max_misfit"):
+        refine_boundaries(y, [360], radius=60, cost="gaussian", max_misfit=4.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    cost=st.sampled_from(["lines", "gaussian"]),
+    radius=st.integers(1, 30),
+    min_size=st.integers(1, 10),
+    picks=st.lists(st.integers(1, 298), min_size=1, max_size=8, unique=True),
+)
+def test_refined_change_points_stay_ordered_near_and_apart(seed, cost, radius, min_size, picks):
+    """Each point moves at most ``radius``, the points stay sorted and unique, and a moved point
+    leaves at least ``min_size`` steps to its neighbours."""
+    y = np.random.RandomState(seed).normal(size=(300, 3))
+    start = np.array(sorted(picks))
+    refined = refine_boundaries(y, start, radius=radius, min_size=min_size, cost=cost)
+    assert refined.size == start.size
+    assert np.all(np.abs(refined - start) <= radius)
+    assert np.all(np.diff(refined) > 0)
+    moved = refined != start
+    gaps = np.diff(np.concatenate([[0], refined, [300]]))
+    assert np.all(gaps[:-1][moved] >= min_size) and np.all(gaps[1:][moved] >= min_size)
+
+
 def test_two_state_signal_segmented_within_a_few_samples():
     seg = SpectralSegmenter(random_state=0).fit(two_state())
     assert seg.change_points_.size == 1

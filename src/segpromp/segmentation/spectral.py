@@ -230,21 +230,29 @@ def _piecewise_linear_sse(prefix: list[np.ndarray], lo: int, hi: int) -> float:
 
 
 def refine_boundaries(
-    signal: Any, change_points: Any, radius: int, min_size: int = 2, max_misfit: float | None = None
+    signal: Any, change_points: Any, radius: int, min_size: int = 2, max_misfit: float | None = None, cost: str = "lines"
 ) -> np.ndarray:
     """Move each change point, within ``radius`` steps, to where it best splits the raw signal.
 
     Around every change point ``c`` (between its neighbours ``a`` and ``b``), the
     stretch ``[max(a, c - 2 radius), min(b, c + 2 radius))`` is split at each candidate
-    ``s`` with ``|s - c| <= radius`` into two parts, each fitted by one least-squares
-    line per channel; the boundary moves to the ``s`` with the smallest total residual
-    (a level, slope or amplitude change all raise the residual of a wrong split). Sums
-    are cumulative, so the cost is ``O(T D + C radius D)``. Change points are processed
-    left to right using the already-refined left neighbour, and stay sorted and unique.
+    ``s`` with ``|s - c| <= radius`` into two parts; the boundary moves to the ``s`` whose
+    parts the model of ``cost`` fits best. Sums are cumulative, so the cost is
+    ``O(T D + C radius D)`` for lines and ``O(C radius D²)`` more for Gaussians. Change
+    points are processed left to right using the already-refined left neighbour, and stay
+    sorted and unique.
 
-    Two lines locate a jump; they say little about a change between two smooth motions
-    that neither fits. With ``max_misfit``, a change point moves only where the two lines
-    do fit: where their :func:`two_line_misfit` at the best split is at most ``max_misfit``.
+    ``cost="lines"``: one least-squares line per channel on either side, the total residual
+    (a level, slope or amplitude change all raise the residual of a wrong split). Two
+    lines locate a jump; they say little about a change between two smooth motions that
+    neither fits. With ``max_misfit``, a change point moves only where the two lines do
+    fit: where their :func:`two_line_misfit` at the best split is at most ``max_misfit``.
+
+    ``cost="gaussian"``: one Gaussian per side with its own mean and covariance, scored by
+    its negative maximum log-likelihood ``½ n log det Σ`` (up to constants; a ridge of
+    ``1e-6`` of the stretch's mean variance keeps short sides regular). It also places a
+    change of spread or of the channels' correlation, such as an oscillation that starts,
+    where the residual of two lines hardly depends on the split.
 
     Parameters
     ----------
@@ -258,7 +266,9 @@ def refine_boundaries(
         Smallest segment a move may leave.
     max_misfit : float, optional
         Largest ratio of the two lines' residual variance to the noise variance at which a
-        change point still moves; None moves every one.
+        change point still moves; None moves every one. Lines only.
+    cost : {"lines", "gaussian"}
+        The model of either side of a split.
 
     Returns
     -------
@@ -267,16 +277,23 @@ def refine_boundaries(
     x = check_trajectory(signal, "signal")
     radius = check_int(radius, "radius", minimum=0)
     min_size = check_int(min_size, "min_size", minimum=1)
+    if cost not in ("lines", "gaussian"):
+        raise ValidationError(f"cost must be 'lines' or 'gaussian', got {cost!r}")
     if max_misfit is not None:
+        if cost != "lines":
+            raise ValidationError("max_misfit applies to cost='lines' only")
         max_misfit = check_real(max_misfit, "max_misfit", minimum=0.0)
     cps = check_change_points(change_points, x.shape[0]).copy()
     if cps.size == 0 or radius == 0:
         return cps
-    prefix = _prefix_sums(x)
+    prefix = _prefix_sums(x) if cost == "lines" else None
     for i, c in enumerate(cps):
         a = cps[i - 1] if i > 0 else 0
         b = cps[i + 1] if i + 1 < cps.size else x.shape[0]
-        best = _best_line_split(x, prefix, int(c), int(a), int(b), radius, min_size)
+        if prefix is None:
+            best = _best_gaussian_split(x, int(c), int(a), int(b), radius, min_size)
+        else:
+            best = _best_line_split(x, prefix, int(c), int(a), int(b), radius, min_size)
         if best is not None and (max_misfit is None or best[1] <= max_misfit):
             cps[i] = best[0]
     return cps
@@ -297,6 +314,32 @@ def _best_line_split(
     noise = 0.5 * float(np.mean(np.var(np.diff(x[lo:hi], axis=0), axis=0)))
     misfit = costs[best] / ((hi - lo) * x.shape[1]) / max(noise, np.finfo(float).tiny)
     return first + best, misfit
+
+
+def _best_gaussian_split(x: np.ndarray, c: int, a: int, b: int, radius: int, min_size: int) -> tuple[int, float] | None:
+    """The split ``s`` with ``|s - c| <= radius`` of ``[max(a, c - 2 radius), min(b, c + 2 radius))`` at which two
+    Gaussians (own mean and covariance each) fit best, and its cost ``½ Σ n log det Σ``; None when no split
+    leaves ``min_size`` steps either side."""
+    lo, hi = max(a, c - 2 * radius), min(b, c + 2 * radius)
+    first, last = max(lo + min_size, c - radius), min(hi - min_size, c + radius)
+    if first > last:
+        return None
+    stretch = x[lo:hi]
+    dims = stretch.shape[1]
+    ridge = 1e-6 * max(float(np.mean(np.var(stretch, axis=0))), np.finfo(float).tiny) * np.eye(dims)
+    sums = np.concatenate([np.zeros((1, dims)), np.cumsum(stretch, axis=0)])
+    squares = np.concatenate([np.zeros((1, dims, dims)), np.cumsum(stretch[:, :, None] * stretch[:, None, :], axis=0)])
+    splits = np.arange(first, last + 1) - lo
+    total = np.zeros(splits.size)
+    for part_sums, part_squares, size in (
+        (sums[splits], squares[splits], splits),
+        (sums[-1] - sums[splits], squares[-1] - squares[splits], hi - lo - splits),
+    ):
+        mean = part_sums / size[:, None]
+        covariance = part_squares / size[:, None, None] - mean[:, :, None] * mean[:, None, :] + ridge
+        total += 0.5 * size * np.linalg.slogdet(covariance)[1]
+    best = int(np.argmin(total))
+    return first + best, float(total[best])
 
 
 def two_line_misfit(signal: Any, change_point: int, radius: int, lo: int = 0, hi: int | None = None) -> float:
