@@ -108,6 +108,25 @@ is kept, and each variant below replaces only what turns them into change points
   features, the learned block alone and the raw descriptors alone, each clustered into ``K``
   states and put through the current path, agree best (a state that both views see is real; a
   chain split falls at a different place in each), then the current path at that ``K``;
+* ``fundamental_window``: DeepSegmenter refitted with the window at the recording's fundamental
+  period instead of the periodicity test's (``_fundamental_window``: the multiple of that period
+  at which the autocorrelation repeats; a pattern whose strongest harmonic is not its first has its
+  spectral peak at a fraction of its period, and features over a shorter window follow its phase),
+  then the current path;
+* ``epochs_60``: DeepSegmenter refitted with three times the default training (its losses are
+  still falling after 20 epochs), then the current path;
+* ``seed_medoid``: DeepSegmenter fitted with ``random_state`` 0 to 4, and of the five current
+  paths the one that agrees best (symmetric covering, summed) with the others: the consensus;
+* ``unplaced``: the current path with every change point at its nearest window centre, as the
+  library left it before 2026-12-20; every other variant's change points are placed on the recording
+  as the library places them (``deep.placed_labels``: moved to the split that two Gaussians fit best
+  within one window), so the variants measured before that date compare with this row;
+* ``line_placement``: the current path placed with two least-squares lines per channel
+  (``spectral.refine_boundaries``' other cost) instead of two Gaussians;
+* ``localisation_bound``: the current path with every change point that lies within one window of
+  a true one moved onto it. It reads the truth: what perfect placement of the same change points gives;
+* ``true_state_count``: the current path over the clustering into the truth's number of kinds of
+  phase (``_true_state_count``, at most ten), i.e. ``n_states`` given by a user who knows it. It reads the truth;
 * ``best_state_count``: for each recording, the ``K = 1 .. 10`` whose current path covers the
   truth best. It reads the truth, so it is not a method: it bounds what any choice of the
   number of states can reach with these features and this path (the Markdown adds the covering of each
@@ -148,21 +167,22 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement", "best_state_count")
+            "feature_period", "descriptors_one_window", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "fundamental_window", "epochs_60", "seed_medoid", "unplaced", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
 class _Recording(sp.DeepSegmenter):
     """DeepSegmenter that keeps its boundary stage's input."""
 
-    def _boundaries(self, states, sizes, p):  # type: ignore[no-untyped-def]
+    def _boundaries(self, states, scaled, p):  # type: ignore[no-untyped-def]
         self.stage4_ = [f for f, _ in states], [lab for _, lab in states]
-        return super()._boundaries(states, sizes, p)
+        return super()._boundaries(states, scaled, p)
 
 
-def _fit(args: tuple[np.ndarray, int | None]) -> dict[str, Any]:
-    x, window = args
-    seg = _Recording(window=window, random_state=0, verbose=False).fit(x)
+def _fit(args: tuple[np.ndarray, dict[str, Any]]) -> dict[str, Any]:
+    x, settings = args
+    seg = _Recording(**{"random_state": 0, "verbose": False, **settings}).fit(x)
     features, labels = seg.stage4_
     return {"features": features[0], "labels": labels[0], "window": seg.window_, "stride": seg.stride_, "horizon": seg._horizon(),
             "n_learned": seg.hidden_states_.shape[1],
@@ -180,17 +200,18 @@ def _code_version() -> str:
     return digest.hexdigest()[:12]
 
 
-def _cached_fits(items: list[tuple[str, str, np.ndarray, np.ndarray]], cache: Path | None, suss: bool) -> list[dict[str, Any]]:
-    """Every recording's fit (SuSS's window when ``suss``), from ``cache`` where it has it; new fits are stored there.
+def _cached_fits(items: list[tuple[str, str, np.ndarray, np.ndarray]], cache: Path | None, setting: str) -> list[dict[str, Any]]:
+    """Every recording's fit with the DeepSegmenter arguments of ``FIT_SETTINGS[setting]``, from ``cache``
+    where it has it; new fits are stored there.
 
     The cache keeps one folder per version of the segmentation code (:func:`_code_version`).
     """
     cache = None if cache is None else cache / _code_version()
-    paths = [None if cache is None else cache / f"{suite}-{name}-{'suss' if suss else 'default'}.npz" for suite, name, _, _ in items]
+    paths = [None if cache is None else cache / f"{suite}-{name}-{setting}.npz" for suite, name, _, _ in items]
     todo = [i for i, path in enumerate(paths) if path is None or not path.exists()]
     fits: dict[int, dict[str, Any]] = {}
     with ProcessPoolExecutor(2) as pool:
-        for i, f in zip(todo, pool.map(_fit, [(items[i][2], _suss(items[i][2]) if suss else None) for i in todo])):
+        for i, f in zip(todo, pool.map(_fit, [(items[i][2], FIT_SETTINGS[setting](items[i][2])) for i in todo])):
             fits[i] = f
             if paths[i] is not None:
                 paths[i].parent.mkdir(parents=True, exist_ok=True)
@@ -210,9 +231,65 @@ def _suss(x: np.ndarray) -> int:
     return max(8, min(window, x.shape[0] // 2))
 
 
-def _steps(path: np.ndarray, n: int, stride: int) -> np.ndarray:
-    labels = path[np.minimum((np.arange(n) + stride // 2) // stride, path.size - 1)]
-    return np.flatnonzero(labels[1:] != labels[:-1]) + 1
+def _fundamental_window(x: np.ndarray) -> int | None:
+    """The library's window with the dominant period replaced by its fundamental: the multiple ``k P``
+    (``k = 1 .. 10``, at most a quarter of the recording) of the periodicity test's period ``P`` at
+    which the recording repeats, read on its autocorrelation (mean over the z-scored channels, the
+    biased estimate): the smallest ``k`` within ``2 / sqrt(n)`` (two white-noise standard errors) of
+    the highest. A pattern whose strongest harmonic is its ``k``-th has its spectral peak at ``P``
+    but repeats only every ``k P`` steps. None (the library's own choice) without a period.
+    """
+    from segpromp.segmentation.deep import _z_scored
+    from segpromp.segmentation.features import MIN_WINDOW, dominant_period
+
+    z = _z_scored([np.asarray(x, dtype=np.float64).reshape(len(x), -1)])[0]
+    period = dominant_period([z])
+    if period is None:
+        return None
+    n = len(z)
+    centred = z - z.mean(axis=0)
+    spectrum = np.fft.rfft(centred, n=2 * n, axis=0)
+    acf = np.fft.irfft(np.abs(spectrum) ** 2, axis=0)[: n // 2 + 1]
+    acf = (acf / np.maximum(acf[0], 1e-12)).mean(axis=1)
+    multiples = [k for k in range(1, 11) if k * period <= n / 4] or [1]
+    values = np.array([acf[min(int(round(k * period)), n // 2)] for k in multiples])
+    k = multiples[int(np.argmax(values >= values.max() - 2.0 / math.sqrt(n)))]
+    return min(max(MIN_WINDOW, int(round(k * period))), n // 2)
+
+
+#: DeepSegmenter arguments (beyond ``random_state=0, verbose=False``) of each cached fit, from the recording
+FIT_SETTINGS = {
+    "default": lambda x: {},
+    "suss": lambda x: {"window": _suss(x)},
+    "fundamental": lambda x: {"window": _fundamental_window(x)},
+    "epochs_60": lambda x: {"epochs": 60},
+    **{f"seed{k}": (lambda x, k=k: {"random_state": k}) for k in range(1, 5)},
+}
+#: the fits each refitting variant reads (every other variant reads the default fit)
+REFITS = {"suss_window": ("suss",), "fundamental_window": ("fundamental",), "epochs_60": ("epochs_60",),
+          "seed_medoid": ("default", "seed1", "seed2", "seed3", "seed4")}
+
+
+def _steps(f: dict[str, Any], path: np.ndarray, placement: str | None = "library") -> np.ndarray:
+    """The change points (steps) of a path over ``f``'s window centres.
+
+    ``placement``: ``"library"``, placed on the recording as the library places them
+    (``deep.placed_labels``: two Gaussians within one window); ``"lines"``, the same search with two
+    least-squares lines per channel; None, at the nearest window centre (the library before 2026-12-20).
+    """
+    from segpromp.segmentation.deep import _z_scored, placed_labels
+    from segpromp.segmentation.spectral import refine_boundaries
+
+    x = np.asarray(f["recording"], dtype=np.float64)
+    if "scaled" not in f:
+        f["scaled"] = _z_scored([x.reshape(len(x), -1)])[0]
+    stride, window = int(f["stride"]), int(f["window"])
+    if placement == "library":
+        labels = placed_labels(path, f["scaled"], stride, window, window)
+        return np.flatnonzero(labels[1:] != labels[:-1]) + 1
+    labels = path[np.minimum((np.arange(len(x)) + stride // 2) // stride, path.size - 1)]
+    found = np.flatnonzero(labels[1:] != labels[:-1]) + 1
+    return found if placement is None else refine_boundaries(f["scaled"], found, window, min_size=window, cost=placement)
 
 
 def _min_run(f: dict[str, Any]) -> int:
@@ -522,7 +599,7 @@ def _agreement(a: np.ndarray, b: np.ndarray, n: int) -> float:
 
 def _medoid_count(f: dict[str, Any], n: int) -> int:
     """The ``K = 1 .. 10`` whose current path agrees best with the other nine (symmetric covering, summed)."""
-    steps = [_steps(_state_count_path(f, k), n, f["stride"]) for k in STATE_COUNTS]
+    steps = [_steps(f, _state_count_path(f, k)) for k in STATE_COUNTS]
     agreement = np.array([[_agreement(a, b, n) for b in steps] for a in steps])
     np.fill_diagonal(agreement, 0.0)
     return STATE_COUNTS[int(np.argmax(agreement.sum(axis=1)))]
@@ -678,13 +755,13 @@ def _view_agreement_count(f: dict[str, Any], n: int) -> int:
     ``K`` states and put through the current path, agree best (symmetric covering of their change points)."""
     views = (f["features"][:, : f["n_learned"]], f["features"][:, f["n_learned"] :])
     counts = [k for k in STATE_COUNTS if k > 1]
-    found = [[_steps(_path(dict(f, features=v), cluster_states(v, k, 0)[0]), n, f["stride"]) for k in counts] for v in views]
+    found = [[_steps(f, _path(dict(f, features=v), cluster_states(v, k, 0)[0])) for k in counts] for v in views]
     agreement = [_agreement(a, b, n) for a, b in zip(*found)]
     return counts[int(np.argmax(agreement))]
 
 
 def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
-    if name in ("current", "suss_window"):
+    if name in ("current", "suss_window", "fundamental_window", "epochs_60"):
         return _current_path(f)
     if name in ("relative_eigengap", "chain_corrected_eigengap", "power_law_eigengap"):
         exponent = {"relative_eigengap": 0.0, "chain_corrected_eigengap": 2.0, "power_law_eigengap": None}[name]
@@ -758,6 +835,58 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
     raise ValueError(name)
 
 
+def _localisation_bound(f: dict[str, Any], found: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """``found`` with every change point within one window of a true one moved onto it (reads the truth: a bound)."""
+    truth, moved = np.asarray(truth), np.asarray(found).copy()
+    if truth.size:
+        for j, c in enumerate(moved):
+            nearest = truth[np.argmin(np.abs(truth - c))]
+            if abs(nearest - c) <= f["window"]:
+                moved[j] = nearest
+    return np.unique(moved)
+
+
+def _true_state_count(suite: str, name: str, truth: np.ndarray) -> int:
+    """How many kinds of phase the truth of one recording has (at most ten, what the eigengap may choose).
+
+    Paper: one per distinct obstacle factor (overlaps multiply) and the undisturbed sine; grating:
+    reach, grate, back; TSSB: every segment its own (its segments come from distinct classes);
+    BasicMotions: the distinct activities; synthetic_task: the generator's distinct states.
+    """
+    from segmentation import SYNTHETIC
+    from segpromp.datasets import real
+
+    if suite == "paper":
+        count = np.unique(sp.datasets.paper_trajectory(random_state=int(name.removeprefix("seed")))[2].labels).size
+    elif suite == "grating":
+        count = 3
+    elif suite == "tssb":
+        count = np.size(truth) + 1
+    elif suite == "basicmotions":
+        count = len(set(next(r for r in real.load_basicmotions() if r.name == name).activities))
+    else:
+        steps, seed = name.removeprefix("T").split("_seed")
+        labels = sp.datasets.synthetic_task(int(steps), dict(SYNTHETIC)[int(steps)], n_dims=7, random_state=int(seed))[1].labels
+        count = np.unique(labels).size
+    return int(min(count, max(STATE_COUNTS)))
+
+
+def _found(variant: str, fits: list[dict[str, Any]], suite: str, name: str, truth: np.ndarray) -> np.ndarray:
+    """The change points (steps) of one recording by ``variant``; ``fits``: the recording's fits that it reads (``REFITS``)."""
+    f = fits[0]
+    n = len(f["recording"])
+    if variant == "seed_medoid":
+        candidates = [_steps(g, _current_path(g)) for g in fits]
+        return max(candidates, key=lambda c: sum(_agreement(c, other, n) for other in candidates))
+    if variant in ("unplaced", "line_placement"):
+        return _steps(f, _current_path(f), None if variant == "unplaced" else "lines")
+    if variant == "localisation_bound":
+        return _localisation_bound(f, _steps(f, _current_path(f)), truth)
+    if variant == "true_state_count":
+        return _steps(f, _state_count_path(f, _true_state_count(suite, name, truth)))
+    return _steps(f, _variant(variant, f, n))
+
+
 REGIME_TAUS = ("path_only", "current", "regimes_tau_min_run", "regimes_tau_2h")
 
 
@@ -781,19 +910,21 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
     args = parser.parse_args(argv)
     items = [(suite, name, x, truth) for suite in SUITES for name, x, truth in load_suite(suite, args.quick)]
-    print(f"[boundaries bench] fitting DeepSegmenter on {len(items)} recordings (default window, and SuSS's where asked)", file=sys.stderr)
-    default = _cached_fits(items, args.cache, suss=False)
-    suss = _cached_fits(items, args.cache, suss=True) if "suss_window" in args.variants else []
+    settings = sorted({setting for variant in args.variants for setting in REFITS.get(variant, ("default",))})
+    print(f"[boundaries bench] fitting DeepSegmenter on {len(items)} recordings ({', '.join(settings)})", file=sys.stderr)
+    fits = {setting: _cached_fits(items, args.cache, setting) for setting in settings}
     results: dict[str, Any] = {}
     # the number of states of the library's clustering against the best one, per recording
     state_counts: dict[str, dict[str, list[int]]] = {}
     for variant in args.variants:
-        fits = suss if variant == "suss_window" else default
         per_suite: dict[str, dict[str, float]] = {}
-        for (suite, _, x, truth), f in zip(items, fits):
-            f["recording"] = x
+        for j, (suite, name, x, truth) in enumerate(items):
+            read = [fits[setting][j] for setting in REFITS.get(variant, ("default",))]
+            for g in read:
+                g["recording"] = x
+            f = read[0]
             if variant == "best_state_count":
-                candidates = [_steps(_state_count_path(f, k), x.shape[0], f["stride"]) for k in STATE_COUNTS]
+                candidates = [_steps(f, _state_count_path(f, k)) for k in STATE_COUNTS]
                 coverings = [covering(truth, c, x.shape[0]) for c in candidates]
                 best = int(np.argmax(coverings))
                 found = candidates[best]
@@ -803,7 +934,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 counts["best"].append(STATE_COUNTS[best])
                 counts["lambda_1_to_3"].append([round(float(v), 5) for v in _spectrum(f)[1:4]])
             else:
-                found = _steps(_variant(variant, f, x.shape[0]), x.shape[0], f["stride"])
+                found = _found(variant, read, suite, name, truth)
             entry = per_suite.setdefault(suite, {"covering": 0.0, "n": 0, "found": 0, "true": 0})
             entry["covering"] += covering(truth, found, x.shape[0])
             entry["n"] += 1

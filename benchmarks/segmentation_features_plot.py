@@ -41,16 +41,17 @@ def main(argv: list[str] | None = None) -> Path:
     suites = {suite: {name: (x, truth) for name, x, truth in load_suite(suite, False)} for suite in {s for s, _ in wanted}}
     items = [(suite, name, *suites[suite][name]) for suite, name in wanted]
     print(f"[features plot] {len(items)} recordings", file=sys.stderr)
-    fits = boundaries_bench._cached_fits(items, args.cache, suss=False)
+    fits = boundaries_bench._cached_fits(items, args.cache, "default")
     fig, axes = plt.subplots(len(items), 1, figsize=(12, 3 * len(items)), squeeze=False)
     for ax, (suite, name, x, truth), f in zip(axes[:, 0], items, fits):
+        f["recording"] = x
         components = PCA(4).fit_transform(f["features"])
         steps = np.arange(len(components)) * f["stride"]
         for j in range(components.shape[1]):
             ax.plot(steps, components[:, j], lw=0.8, label=f"component {j + 1}")
         for c in truth:
             ax.axvline(c, color="k", ls="--", lw=1)
-        for c in boundaries_bench._steps(boundaries_bench._state_count_path(f, args.states), x.shape[0], f["stride"]):
+        for c in boundaries_bench._steps(f, boundaries_bench._state_count_path(f, args.states)):
             ax.axvline(c, color="r", alpha=0.6, lw=1)
         ax.set_title(f"{suite} {name}: features' principal components; truth dashed, the {args.states}-state path red")
         ax.set_xlabel("step")
