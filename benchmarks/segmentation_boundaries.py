@@ -117,12 +117,10 @@ is kept, and each variant below replaces only what turns them into change points
   still falling after 20 epochs), then the current path;
 * ``seed_medoid``: DeepSegmenter fitted with ``random_state`` 0 to 4, and of the five current
   paths the one that agrees best (symmetric covering, summed) with the others: the consensus;
-* ``unplaced``: the current path with every change point at its nearest window centre, as the
-  library left it before 2026-12-20; every other variant's change points are placed on the recording
-  as the library places them (``deep.placed_labels``: moved to the split that two Gaussians fit best
-  within one window), so the variants measured before that date compare with this row;
-* ``line_placement``: the current path placed with two least-squares lines per channel
-  (``spectral.refine_boundaries``' other cost) instead of two Gaussians;
+* ``gaussian_placement``: the current path, then each change point moved, within one window (the
+  feature rows' blur: a row reads two windows), to the split of the recording that two Gaussians
+  (own mean and covariance each) fit best (``spectral.refine_boundaries(cost="gaussian")``);
+* ``line_placement``: the same with two least-squares lines per channel instead;
 * ``localisation_bound``: the current path with every change point that lies within one window of
   a true one moved onto it. It reads the truth: what perfect placement of the same change points gives;
 * ``true_state_count``: the current path over the clustering into the truth's number of kinds of
@@ -168,16 +166,16 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "fundamental_window", "epochs_60", "seed_medoid", "unplaced", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
+            "fundamental_window", "epochs_60", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
 class _Recording(sp.DeepSegmenter):
     """DeepSegmenter that keeps its boundary stage's input."""
 
-    def _boundaries(self, states, scaled, p):  # type: ignore[no-untyped-def]
+    def _boundaries(self, states, sizes, p):  # type: ignore[no-untyped-def]
         self.stage4_ = [f for f, _ in states], [lab for _, lab in states]
-        return super()._boundaries(states, scaled, p)
+        return super()._boundaries(states, sizes, p)
 
 
 def _fit(args: tuple[np.ndarray, dict[str, Any]]) -> dict[str, Any]:
@@ -270,26 +268,21 @@ REFITS = {"suss_window": ("suss",), "fundamental_window": ("fundamental",), "epo
           "seed_medoid": ("default", "seed1", "seed2", "seed3", "seed4")}
 
 
-def _steps(f: dict[str, Any], path: np.ndarray, placement: str | None = "library") -> np.ndarray:
-    """The change points (steps) of a path over ``f``'s window centres.
-
-    ``placement``: ``"library"``, placed on the recording as the library places them
-    (``deep.placed_labels``: two Gaussians within one window); ``"lines"``, the same search with two
-    least-squares lines per channel; None, at the nearest window centre (the library before 2026-12-20).
-    """
-    from segpromp.segmentation.deep import _z_scored, placed_labels
+def _steps(f: dict[str, Any], path: np.ndarray, placement: str | None = None) -> np.ndarray:
+    """The change points (steps) of a path over ``f``'s window centres: every step takes the state of its
+    nearest window centre, as the library does; ``placement`` (``"gaussian"`` or ``"lines"``) then moves
+    each change point within one window to the split of the recording that this model of either side
+    fits best (``spectral.refine_boundaries``, each phase kept at least one window long)."""
+    n, stride, window = len(f["recording"]), int(f["stride"]), int(f["window"])
+    labels = path[np.minimum((np.arange(n) + stride // 2) // stride, path.size - 1)]
+    found = np.flatnonzero(labels[1:] != labels[:-1]) + 1
+    if placement is None:
+        return found
+    from segpromp.segmentation.deep import _z_scored
     from segpromp.segmentation.spectral import refine_boundaries
 
     x = np.asarray(f["recording"], dtype=np.float64)
-    if "scaled" not in f:
-        f["scaled"] = _z_scored([x.reshape(len(x), -1)])[0]
-    stride, window = int(f["stride"]), int(f["window"])
-    if placement == "library":
-        labels = placed_labels(path, f["scaled"], stride, window, window)
-        return np.flatnonzero(labels[1:] != labels[:-1]) + 1
-    labels = path[np.minimum((np.arange(len(x)) + stride // 2) // stride, path.size - 1)]
-    found = np.flatnonzero(labels[1:] != labels[:-1]) + 1
-    return found if placement is None else refine_boundaries(f["scaled"], found, window, min_size=window, cost=placement)
+    return refine_boundaries(_z_scored([x.reshape(n, -1)])[0], found, window, min_size=window, cost=placement)
 
 
 def _min_run(f: dict[str, Any]) -> int:
@@ -878,8 +871,8 @@ def _found(variant: str, fits: list[dict[str, Any]], suite: str, name: str, trut
     if variant == "seed_medoid":
         candidates = [_steps(g, _current_path(g)) for g in fits]
         return max(candidates, key=lambda c: sum(_agreement(c, other, n) for other in candidates))
-    if variant in ("unplaced", "line_placement"):
-        return _steps(f, _current_path(f), None if variant == "unplaced" else "lines")
+    if variant in ("gaussian_placement", "line_placement"):
+        return _steps(f, _current_path(f), variant.split("_")[0])
     if variant == "localisation_bound":
         return _localisation_bound(f, _steps(f, _current_path(f)), truth)
     if variant == "true_state_count":

@@ -197,19 +197,3 @@ def test_pruning_keeps_the_regimes_exact_on_long_paths(seed: int, tau: float) ->
     beta = math.log(max(2.0, path.size / tau))
     starts, stops, _ = _regime_bounds(path, 3, tau, beta)
     assert _regimes_code_length(path, stops.tolist(), 3, tau, beta) == pytest.approx(_unpruned_regime_cost(path, 3, tau, beta), abs=1e-9)
-
-
-def test_change_points_are_placed_on_the_recording_within_one_window() -> None:
-    """The path switches at step 373, 30 steps before the spread of the recording triples; placed,
-    the switch moves to the change; the runs and their states stay as they were."""
-    from segpromp.segmentation.deep import placed_labels
-
-    rng = np.random.RandomState(0)
-    x = np.concatenate([rng.normal(size=(403, 2)), 3.0 * rng.normal(size=(397, 2))])
-    path = np.repeat([0, 1], [75, 85])  # window centres every 5 steps
-    labels = placed_labels(path, x, stride=5, window=40, min_duration=40)
-    switches = np.flatnonzero(np.diff(labels)) + 1
-    assert switches.size == 1 and abs(int(switches[0]) - 403) <= 5
-    assert labels[0] == 0 and labels[-1] == 1
-    # a switch moves at most one window from its nearest window centre, step 373
-    assert abs(int(np.flatnonzero(np.diff(placed_labels(path, x, 5, 2, 2)))[0]) + 1 - 373) <= 2

@@ -21,9 +21,7 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    over the clustered features; a change point costs ``β = log(n / τ) + log(K − 1)`` nats;
    the windows at either end that read padding cost the same in every state.
    The same criterion one level up groups the path's runs into regimes (a texture of
-   alternating states is one phase, named after its most frequent state). A feature row
-   reads two windows, so the path places a change point only to within one: each is then
-   moved to the split of the recording that two Gaussians fit best within one window of it.
+   alternating states is one phase, named after its most frequent state).
 
 Every length comes from the signal (its period), none from the recording's length. Memory is
 ``O(T·k)``: no ``T x T`` matrix is built anywhere.
@@ -39,10 +37,9 @@ import numpy as np
 
 from ..._validation import check_int, check_random_state, check_real
 from ...exceptions import ValidationError
-from ..base import BaseSegmenter, labels_to_change_points
+from ..base import BaseSegmenter
 from ..boundaries import regime_paths, segment_states
 from ..features import MIN_WINDOW, Windows, dominant_period, local_descriptors, standardised_block
-from ..spectral import refine_boundaries
 from . import networks
 from .networks import Training, manifold_penalty, torch_module
 
@@ -207,7 +204,7 @@ class DeepSegmenter(BaseSegmenter):
         windows = self._windows(scaled, p)
         hidden = self._learn(windows, p, device, rng)
         states = self._states(scaled, hidden, p, rng)
-        return self._boundaries(states, scaled, p)
+        return self._boundaries(states, [r.shape[0] for r in recordings], p)
 
     def _constant(self, recordings: list[np.ndarray]) -> list[np.ndarray]:
         """A recording without variation is one phase; nothing is learned from it."""
@@ -277,9 +274,8 @@ class DeepSegmenter(BaseSegmenter):
         self.window_states_ = np.split(labels, splits)
         return list(zip(np.split(joint, splits), self.window_states_))
 
-    def _boundaries(self, states: list[tuple[np.ndarray, np.ndarray]], scaled: list[np.ndarray], p: dict[str, Any]) -> list[np.ndarray]:
-        """Stage 4: the minimum-description-length state path of each recording, its runs grouped into regimes,
-        its change points placed on the recording; per step."""
+    def _boundaries(self, states: list[tuple[np.ndarray, np.ndarray]], sizes: list[int], p: dict[str, Any]) -> list[np.ndarray]:
+        """Stage 4: the minimum-description-length state path of each recording, its runs grouped into regimes, per step."""
         # a feature row reads 2 w steps (its window, and the averaging over one window): rows
         # closer than that share samples, and 2 w / s rows are worth one independent row
         self.autocorrelation_time_ = float(2 * self._horizon())
@@ -292,23 +288,8 @@ class DeepSegmenter(BaseSegmenter):
         # one state draw per half window: chosen over one draw per shortest run and per 2 w / s
         # rows by leave-one-suite-out (benchmarks/segmentation_boundaries.py), h / 2 on every fold
         paths = regime_paths(paths, 0.5 * self._horizon(), p["penalty"])
-        return [placed_labels(path, x, self.stride_, self.window_, self.min_duration_) for path, x in zip(paths, scaled)]
-
-
-def placed_labels(path: np.ndarray, x: np.ndarray, stride: int, window: int, min_duration: int) -> np.ndarray:
-    """Per-step labels of one recording ``x`` from its path over window centres (every ``stride`` steps).
-
-    Each step first takes the state of its nearest window centre; each change point is then
-    moved to the split of ``x`` that two Gaussians (own mean and covariance each) fit best
-    within one ``window`` of it, every phase kept at least ``min_duration`` long
-    (:func:`~segpromp.segmentation.spectral.refine_boundaries`): a feature row reads two
-    windows, so the path knows where a phase changes only to within one.
-    """
-    labels = path[np.minimum((np.arange(x.shape[0]) + stride // 2) // stride, path.size - 1)]
-    found = labels_to_change_points(labels)
-    placed = refine_boundaries(x, found, window, min_size=min_duration, cost="gaussian")
-    run_states = labels[np.concatenate([[0], found]).astype(np.intp)]
-    return np.repeat(run_states, np.diff(np.concatenate([[0], placed, [x.shape[0]]])))
+        # each step takes the state of its nearest window centre
+        return [path[np.minimum((np.arange(n) + self.stride_ // 2) // self.stride_, path.size - 1)] for path, n in zip(paths, sizes)]
 
 
 def _z_scored(recordings: list[np.ndarray]) -> list[np.ndarray]:
