@@ -113,8 +113,8 @@ is kept, and each variant below replaces only what turns them into change points
   at which the autocorrelation repeats; a pattern whose strongest harmonic is not its first has its
   spectral peak at a fraction of its period, and features over a shorter window follow its phase),
   then the current path;
-* ``epochs_60``: DeepSegmenter refitted with three times the default training (its losses are
-  still falling after 20 epochs), then the current path;
+* ``epochs_60``: DeepSegmenter refitted with three times the default training (60 epochs),
+  then the current path;
 * ``seed_medoid``: DeepSegmenter fitted with ``random_state`` 0 to 4, and of the five current
   paths the one that agrees best (symmetric covering, summed) with the others: the consensus;
 * ``gaussian_placement``: the current path, then each change point moved, within one window (the
@@ -872,7 +872,7 @@ def _found(variant: str, fits: list[dict[str, Any]], suite: str, name: str, trut
         candidates = [_steps(g, _current_path(g)) for g in fits]
         return max(candidates, key=lambda c: sum(_agreement(c, other, n) for other in candidates))
     if variant in ("gaussian_placement", "line_placement"):
-        return _steps(f, _current_path(f), variant.split("_")[0])
+        return _steps(f, _current_path(f), {"gaussian_placement": "gaussian", "line_placement": "lines"}[variant])
     if variant == "localisation_bound":
         return _localisation_bound(f, _steps(f, _current_path(f)), truth)
     if variant == "true_state_count":

@@ -299,16 +299,23 @@ def refine_boundaries(
     return cps
 
 
+def _split_range(c: int, a: int, b: int, radius: int, min_size: int) -> tuple[int, int, int, int] | None:
+    """The stretch ``[lo, hi) = [max(a, c - 2 radius), min(b, c + 2 radius))`` around change point ``c``
+    (neighbours ``a``, ``b``) and its candidate splits ``first .. last`` (``|s - c| <= radius``, at least
+    ``min_size`` steps either side); None when there is none."""
+    lo, hi = max(a, c - 2 * radius), min(b, c + 2 * radius)
+    first, last = max(lo + min_size, c - radius), min(hi - min_size, c + radius)
+    return None if first > last else (lo, hi, first, last)
+
+
 def _best_line_split(
     x: np.ndarray, prefix: list[np.ndarray], c: int, a: int, b: int, radius: int, min_size: int
 ) -> tuple[int, float] | None:
-    """The split ``s`` with ``|s - c| <= radius`` of ``[max(a, c - 2 radius), min(b, c + 2 radius))``
-    that two lines per channel fit best, and their misfit there (see :func:`two_line_misfit`);
-    None when no split leaves ``min_size`` steps either side."""
-    lo, hi = max(a, c - 2 * radius), min(b, c + 2 * radius)
-    first, last = max(lo + min_size, c - radius), min(hi - min_size, c + radius)
-    if first > last:
+    """The split ``s`` of :func:`_split_range` that two lines per channel fit best, and their misfit there
+    (see :func:`two_line_misfit`); None when no split leaves ``min_size`` steps either side."""
+    if (bounds := _split_range(c, a, b, radius, min_size)) is None:
         return None
+    lo, hi, first, last = bounds
     costs = [_piecewise_linear_sse(prefix, lo, s) + _piecewise_linear_sse(prefix, s, hi) for s in range(first, last + 1)]
     best = int(np.argmin(costs))
     noise = 0.5 * float(np.mean(np.var(np.diff(x[lo:hi], axis=0), axis=0)))
@@ -317,13 +324,11 @@ def _best_line_split(
 
 
 def _best_gaussian_split(x: np.ndarray, c: int, a: int, b: int, radius: int, min_size: int) -> tuple[int, float] | None:
-    """The split ``s`` with ``|s - c| <= radius`` of ``[max(a, c - 2 radius), min(b, c + 2 radius))`` at which two
-    Gaussians (own mean and covariance each) fit best, and its cost ``½ Σ n log det Σ``; None when no split
-    leaves ``min_size`` steps either side."""
-    lo, hi = max(a, c - 2 * radius), min(b, c + 2 * radius)
-    first, last = max(lo + min_size, c - radius), min(hi - min_size, c + radius)
-    if first > last:
+    """The split ``s`` of :func:`_split_range` at which two Gaussians (own mean and covariance each) fit best,
+    and its cost ``½ Σ n log det Σ``; None when no split leaves ``min_size`` steps either side."""
+    if (bounds := _split_range(c, a, b, radius, min_size)) is None:
         return None
+    lo, hi, first, last = bounds
     stretch = x[lo:hi]
     dims = stretch.shape[1]
     ridge = 1e-6 * max(float(np.mean(np.var(stretch, axis=0))), np.finfo(float).tiny) * np.eye(dims)
