@@ -142,6 +142,7 @@ Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--cache DIR] [-
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -839,6 +840,14 @@ def _localisation_bound(f: dict[str, Any], found: np.ndarray, truth: np.ndarray)
     return np.unique(moved)
 
 
+@functools.cache
+def _basicmotions_activity_counts() -> dict[str, int]:
+    """Every BasicMotions recording's number of distinct activities, read once."""
+    from segpromp.datasets import real
+
+    return {r.name: len(set(r.activities)) for r in real.load_basicmotions()}
+
+
 def _true_state_count(suite: str, name: str, truth: np.ndarray) -> int:
     """How many kinds of phase the truth of one recording has (at most ten, what the eigengap may choose).
 
@@ -847,7 +856,6 @@ def _true_state_count(suite: str, name: str, truth: np.ndarray) -> int:
     BasicMotions: the distinct activities; synthetic_task: the generator's distinct states.
     """
     from segmentation import SYNTHETIC
-    from segpromp.datasets import real
 
     if suite == "paper":
         count = np.unique(sp.datasets.paper_trajectory(random_state=int(name.removeprefix("seed")))[2].labels).size
@@ -856,7 +864,7 @@ def _true_state_count(suite: str, name: str, truth: np.ndarray) -> int:
     elif suite == "tssb":
         count = np.size(truth) + 1
     elif suite == "basicmotions":
-        count = len(set(next(r for r in real.load_basicmotions() if r.name == name).activities))
+        count = _basicmotions_activity_counts()[name]
     else:
         steps, seed = name.removeprefix("T").split("_seed")
         labels = sp.datasets.synthetic_task(int(steps), dict(SYNTHETIC)[int(steps)], n_dims=7, random_state=int(seed))[1].labels
