@@ -9,7 +9,11 @@ paper's Algorithm 3), ClaSP (claspy ``BinaryClaSPSegmentation()`` defaults) and 
 * ``tssb``: the 40 Time Series Segmentation Benchmark series (``../shared/data/tssb``);
 * ``basicmotions``: the 20 BasicMotions smart-watch recordings, 6-D (``../shared/data/basicmotions``);
 * ``synthetic``: ``synthetic_task`` recordings, 7-D, of 5 000 steps (5 segments), 20 000 (10)
-  and 100 000 (32), seeds 0 and 1 each (``synthetic_100k`` alone: the 100 000-step ones).
+  and 100 000 (32), seeds 0 and 1 each (``synthetic_100k`` alone: the 100 000-step ones);
+* ``synthetic_wide``: ``synthetic_task`` recordings of more channels and states, shaped like the
+  kinds issue 14 names: 3 000 steps, 12-D, 6 segments of 4 states (short exercise sequences);
+  20 000 steps, 20-D, 15 segments of 5 states (motion capture); 60 000 steps, 26-D,
+  40 segments of 6 states (long bimanual manipulation); seeds 0, 1 and 2 each.
 
 Each method sees one recording at a time; scores are the TSSB's covering and F1 (margin 1 %),
 means over the suite, the change points found against the true number (summed over the suite,
@@ -25,7 +29,7 @@ Prints one JSON document and a Markdown table; ``--out FILE.json`` also writes t
 ``--deep-seeds K`` (default 3) also runs DeepSegmenter with ``random_state`` 1 .. K-1 and
 reports the spread of its covering (the table's row is ``random_state=0``).
 
-Usage: ``python benchmarks/segmentation.py [--quick] [--scale] [--deep-seeds K] [--suites paper grating tssb basicmotions synthetic] [--methods ...] [--out FILE.json]``
+Usage: ``python benchmarks/segmentation.py [--quick] [--scale] [--deep-seeds K] [--suites paper grating tssb basicmotions synthetic synthetic_wide] [--methods ...] [--out FILE.json]``
 """
 
 from __future__ import annotations
@@ -45,8 +49,10 @@ import segpromp as sp
 from segpromp.datasets import real
 from segpromp.segmentation.metrics import adjusted_rand, covering, f1_score
 
-SUITES = ("paper", "grating", "tssb", "basicmotions", "synthetic")
+SUITES = ("paper", "grating", "tssb", "basicmotions", "synthetic", "synthetic_wide")
 SYNTHETIC = ((5_000, 5), (20_000, 10), (100_000, 32))
+#: (steps, segments, channels, states) of the synthetic_wide recordings
+SYNTHETIC_WIDE = ((3_000, 6, 12, 4), (20_000, 15, 20, 5), (60_000, 40, 26, 6))
 METHODS = ("deep", "spectral", "peaks_kmeans", "clasp", "ruptures_rbf")
 
 
@@ -83,6 +89,13 @@ def load_suite(name: str, quick: bool) -> list[tuple[str, np.ndarray, np.ndarray
             for seed in range(1 if quick else 2):
                 y, truth = sp.datasets.synthetic_task(n_steps, n_segments, n_dims=7, random_state=seed)
                 out.append((f"T{n_steps}_seed{seed}", y, truth.change_points))
+        return out
+    if name == "synthetic_wide":
+        out = []
+        for n_steps, n_segments, n_dims, n_states in SYNTHETIC_WIDE[:2] if quick else SYNTHETIC_WIDE:
+            for seed in range(1 if quick else 3):
+                y, truth = sp.datasets.synthetic_task(n_steps, n_segments, n_dims=n_dims, n_states=n_states, random_state=seed)
+                out.append((f"D{n_dims}_T{n_steps}_seed{seed}", y, truth.change_points))
         return out
     raise ValueError(f"unknown suite {name!r}")
 

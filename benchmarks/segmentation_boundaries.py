@@ -1,6 +1,6 @@
 """Issue 14 experiments: other boundary stages on DeepSegmenter's own features, every suite.
 
-DeepSegmenter (``random_state=0``) is fitted once per recording of the five suites of
+DeepSegmenter (``random_state=0``) is fitted once per recording of the six suites of
 ``segmentation.py``; its stage-4 input (the clustered window features and the window states)
 is kept, and each variant below replaces only what turns them into change points:
 
@@ -853,9 +853,9 @@ def _true_state_count(suite: str, name: str, truth: np.ndarray) -> int:
 
     Paper: one per distinct obstacle factor (overlaps multiply) and the undisturbed sine; grating:
     reach, grate, back; TSSB: every segment its own (its segments come from distinct classes);
-    BasicMotions: the distinct activities; synthetic_task: the generator's distinct states.
+    BasicMotions: the distinct activities; synthetic_task: the generator's distinct states that occur.
     """
-    from segmentation import SYNTHETIC
+    from segmentation import SYNTHETIC, SYNTHETIC_WIDE
 
     if suite == "paper":
         count = np.unique(sp.datasets.paper_trajectory(random_state=int(name.removeprefix("seed")))[2].labels).size
@@ -865,9 +865,14 @@ def _true_state_count(suite: str, name: str, truth: np.ndarray) -> int:
         count = np.size(truth) + 1
     elif suite == "basicmotions":
         count = _basicmotions_activity_counts()[name]
-    else:
+    elif suite == "synthetic":
         steps, seed = name.removeprefix("T").split("_seed")
         labels = sp.datasets.synthetic_task(int(steps), dict(SYNTHETIC)[int(steps)], n_dims=7, random_state=int(seed))[1].labels
+        count = np.unique(labels).size
+    else:  # synthetic_wide: D{channels}_T{steps}_seed{seed}
+        dims, seed = name.removeprefix("D").split("_T")[0], name.split("_seed")[1]
+        steps, segments, _, states = next(spec for spec in SYNTHETIC_WIDE if spec[2] == int(dims))
+        labels = sp.datasets.synthetic_task(steps, segments, n_dims=int(dims), n_states=states, random_state=int(seed))[1].labels
         count = np.unique(labels).size
     return int(min(count, max(STATE_COUNTS)))
 
