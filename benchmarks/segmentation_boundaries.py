@@ -134,9 +134,8 @@ is kept, and each variant below replaces only what turns them into change points
 
 Prints one JSON document and a Markdown table (covering, found/true change points per suite).
 ``--cache DIR`` keeps every recording's fits there (``.npz``, one folder per version of the segmentation code) and reads them back on the next run,
-so that a new variant is scored in seconds; ``--variants`` scores only the ones named.
-
-Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--cache DIR] [--variants ...] [--out FILE.json]``
+so that a new variant is scored in seconds; ``--variants`` scores only the ones named, ``--suites``
+only on the suites named.
 """
 
 from __future__ import annotations
@@ -901,8 +900,9 @@ def _leave_one_suite_out(results: dict[str, Any], candidates: tuple[str, ...]) -
     if not all(c in results for c in candidates):
         return {}
     chosen = {}
-    for left_out in SUITES:
-        others = [s for s in SUITES if s != left_out]
+    reported = [s for s in SUITES if all(s in results[c] for c in candidates)]
+    for left_out in reported:
+        others = [s for s in reported if s != left_out]
         best = max(candidates, key=lambda c: np.mean([results[c][s]["covering"] for s in others]))
         chosen[left_out] = {"chosen": best, "covering": results[best][left_out]["covering"]}
     return chosen
@@ -914,8 +914,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--cache", type=Path, default=None, help="folder that keeps the fits between runs")
     parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
+    parser.add_argument("--suites", nargs="+", choices=SUITES, default=list(SUITES), help="the suites to report (default all)")
     args = parser.parse_args(argv)
-    items = [(suite, name, x, truth) for suite in SUITES for name, x, truth in load_suite(suite, args.quick)]
+    suites = [s for s in SUITES if s in args.suites]
+    items = [(suite, name, x, truth) for suite in suites for name, x, truth in load_suite(suite, args.quick)]
     settings = sorted({setting for variant in args.variants for setting in REFITS.get(variant, ("default",))})
     print(f"[boundaries bench] fitting DeepSegmenter on {len(items)} recordings ({', '.join(settings)})", file=sys.stderr)
     fits = {setting: _cached_fits(items, args.cache, setting) for setting in settings}
@@ -951,13 +953,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     out = emit({"quick": args.quick, "variants": results, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),
                 "chain_null_check": _chain_null_check()}, args.out)
-    table = ["| variant | " + " | ".join(SUITES) + " |", "|---" * (len(SUITES) + 1) + "|"]
-    for variant, suites in results.items():
-        table.append(f"| {variant} | " + " | ".join(f"{suites[s]['covering']:.3f} ({suites[s]['found']}/{suites[s]['true']})" for s in SUITES) + " |")
+    table = ["| variant | " + " | ".join(suites) + " |", "|---" * (len(suites) + 1) + "|"]
+    for variant, by_suite in results.items():
+        table.append(f"| {variant} | " + " | ".join(f"{by_suite[s]['covering']:.3f} ({by_suite[s]['found']}/{by_suite[s]['true']})" for s in suites) + " |")
     if state_counts:  # one number of states for every recording: what each suite would get
-        table += ["", "| states | " + " | ".join(SUITES) + " |", "|---" * (len(SUITES) + 1) + "|"]
+        table += ["", "| states | " + " | ".join(suites) + " |", "|---" * (len(suites) + 1) + "|"]
         for j, k in enumerate(STATE_COUNTS):
-            table.append(f"| {k} | " + " | ".join(f"{np.mean([c[j] for c in state_counts[s]['covering_by_count']]):.3f}" for s in SUITES) + " |")
+            table.append(f"| {k} | " + " | ".join(f"{np.mean([c[j] for c in state_counts[s]['covering_by_count']]):.3f}" for s in suites) + " |")
     emit_table(table, args.out)
     return out
 
