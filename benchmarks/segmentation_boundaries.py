@@ -136,6 +136,8 @@ Prints one JSON document and a Markdown table (covering, found/true change point
 ``--cache DIR`` keeps every recording's fits there (``.npz``, one folder per version of the segmentation code) and reads them back on the next run,
 so that a new variant is scored in seconds; ``--variants`` scores only the ones named, ``--suites``
 only on the suites named.
+
+Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--cache DIR] [--variants ...] [--suites ...] [--out FILE.json]``
 """
 
 from __future__ import annotations
