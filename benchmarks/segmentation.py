@@ -19,7 +19,8 @@ Each method sees one recording at a time; scores are the TSSB's covering and F1 
 means over the suite, the change points found against the true number (summed over the suite,
 so that under- and over-segmentation show), and the wall-clock seconds for the whole suite. ``grating_joint``:
 DeepSegmenter fitted on all 12 grating demonstrations at once, adjusted Rand index of its
-state labels against the true phases. ``--scale``: one 100 000-step 7-D ``synthetic_task``
+state labels against the true phases; also with ``n_states`` given (2, 3, the library's choice
+and the chain-corrected eigengap's), each demo's states in the order they occur. ``--scale``: one 100 000-step 7-D ``synthetic_task``
 recording with 32 segments through DeepSegmenter, time and peak memory (the process's peak resident set growth, which sees
 torch's allocations too).
 
@@ -183,11 +184,26 @@ def grating_joint(quick: bool) -> dict[str, Any]:
     seconds = time.perf_counter() - start
     truth = np.concatenate([data.labels[i] for i in idx])
     covers = [covering(data.change_points[i], cp, d.shape[0]) for i, cp, d in zip(idx, seg.change_points_, demos)]
+    # the spectrum's state count under the library's relative gap and under the chain-corrected
+    # one (the relative gap over a drifting trajectory's, ((K - 1) / K)^2: README, issue 14)
+    lam = np.maximum(seg.spectral_info_["eigenvalues"], 1e-3)
+    k = np.arange(2, lam.size, dtype=np.float64)
+    chain_corrected = int(np.argmax(lam[2:] / lam[1:-1] * ((k - 1.0) / k) ** 2)) + 2
+    by_states = {}
+    for n_states in sorted({2, 3, int(seg.n_states_), chain_corrected}):
+        fixed = sp.DeepSegmenter(n_states=n_states, random_state=0, verbose=False).fit(demos)
+        by_states[n_states] = {
+            "adjusted_rand": float(adjusted_rand(truth, np.concatenate(fixed.labels_))),
+            # each demo's states in the order they occur
+            "sequences": ["".join(str(lab[c]) for c in np.r_[0, np.flatnonzero(np.diff(lab)) + 1]) for lab in fixed.labels_],
+        }
     return {
         "adjusted_rand": float(adjusted_rand(truth, np.concatenate(seg.labels_))),
         "covering": float(np.mean(covers)),
         "n_states": int(seg.n_states_),
+        "chain_corrected_states": chain_corrected,
         "seconds": seconds,
+        "by_states": by_states,
     }
 
 
@@ -250,7 +266,9 @@ def markdown(results: dict[str, Any]) -> str:
         rows.append("")
         rows.append(
             f"DeepSegmenter on all grating demos at once: ARI {j['adjusted_rand']:.3f}, "
-            f"covering {j['covering']:.3f}, {j['n_states']} states, {j['seconds']:.1f} s"
+            f"covering {j['covering']:.3f}, {j['n_states']} states, {j['seconds']:.1f} s; the chain-corrected gap "
+            f"would choose {j['chain_corrected_states']}; with n_states given: "
+            + "; ".join(f"{k} states ARI {v['adjusted_rand']:.3f}, sequences {' '.join(v['sequences'])}" for k, v in j["by_states"].items())
         )
     if "scale" in results:
         s = results["scale"]
