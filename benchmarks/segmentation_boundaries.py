@@ -132,7 +132,10 @@ is kept, and each variant below replaces only what turns them into change points
   per suite and recording, the library's number of states next to this best one, and the
   spectrum's ``λ_1 .. λ_3`` that the eigengap read.
 
-Prints one JSON document and a Markdown table (covering, found/true change points per suite).
+Prints one JSON document and a Markdown table (covering, found/true change points per suite). The
+JSON's ``leave_one_suite_out`` (and the table's last line) chooses, for each suite left out in turn,
+the variant run with the best mean covering on the other suites, among those that do not read the
+truth, and gives its covering on the suite left out.
 ``--cache DIR`` keeps every recording's fits there (``.npz``, one folder per version of the segmentation code) and reads them back on the next run,
 so that a new variant is scored in seconds; ``--variants`` scores only the ones named, ``--suites``
 only on the suites named.
@@ -895,6 +898,8 @@ def _found(variant: str, fits: list[dict[str, Any]], suite: str, name: str, trut
 
 
 REGIME_TAUS = ("path_only", "current", "regimes_tau_min_run", "regimes_tau_2h")
+#: the variants that read the truth: bounds, never candidates for a default
+READS_TRUTH = ("localisation_bound", "true_state_count", "best_state_count")
 
 
 def _leave_one_suite_out(results: dict[str, Any], candidates: tuple[str, ...]) -> dict[str, Any]:
@@ -954,6 +959,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(f"[boundaries bench] {variant} done", file=sys.stderr)
     out = emit({"quick": args.quick, "variants": results, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),
+                "leave_one_suite_out": _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH)),
                 "chain_null_check": _chain_null_check()}, args.out)
     table = ["| variant | " + " | ".join(suites) + " |", "|---" * (len(suites) + 1) + "|"]
     for variant, by_suite in results.items():
@@ -962,6 +968,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         table += ["", "| states | " + " | ".join(suites) + " |", "|---" * (len(suites) + 1) + "|"]
         for j, k in enumerate(STATE_COUNTS):
             table.append(f"| {k} | " + " | ".join(f"{np.mean([c[j] for c in state_counts[s]['covering_by_count']]):.3f}" for s in suites) + " |")
+    chosen = _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH))
+    if chosen and len(chosen) > 1:  # each suite left out in turn: the variant best on the others, and its covering there
+        table += ["", "Leave one suite out (among the variants run that do not read the truth): "
+                  + "; ".join(f"{s} -> {c['chosen']} {c['covering']:.3f}" for s, c in chosen.items())]
     emit_table(table, args.out)
     return out
 
