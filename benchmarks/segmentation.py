@@ -184,11 +184,10 @@ def grating_joint(quick: bool) -> dict[str, Any]:
     seconds = time.perf_counter() - start
     truth = np.concatenate([data.labels[i] for i in idx])
     covers = [covering(data.change_points[i], cp, d.shape[0]) for i, cp, d in zip(idx, seg.change_points_, demos)]
-    # the spectrum's state count under the library's relative gap and under the chain-corrected
-    # one (the relative gap over a drifting trajectory's, ((K - 1) / K)^2: README, issue 14)
-    lam = np.maximum(seg.spectral_info_["eigenvalues"], 1e-3)
-    k = np.arange(2, lam.size, dtype=np.float64)
-    chain_corrected = int(np.argmax(lam[2:] / lam[1:-1] * ((k - 1.0) / k) ** 2)) + 2
+    from segmentation_boundaries import corrected_gaps
+
+    # the number of states the chain-corrected eigengap would choose (README, issue 14)
+    chain_corrected = int(np.argmax(corrected_gaps(seg.spectral_info_["eigenvalues"], 2.0))) + 2
     by_states = {}
     for n_states in sorted({2, 3, int(seg.n_states_), chain_corrected}):
         fixed = sp.DeepSegmenter(n_states=n_states, random_state=0, verbose=False).fit(demos)

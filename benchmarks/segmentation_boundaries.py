@@ -504,7 +504,7 @@ def _spectrum(f: dict[str, Any], vectors: bool = False) -> np.ndarray:
     return f["eigenvectors"] if vectors else f["spectrum"]
 
 
-def _corrected_gaps(eigenvalues: np.ndarray, exponent: float | None) -> np.ndarray:
+def corrected_gaps(eigenvalues: np.ndarray, exponent: float | None) -> np.ndarray:
     """``(λ_{K+1} / λ_K) ((K − 1) / K)^a`` for ``K = 2, 3, ...``: ``a = 0`` the relative gap, ``a = 2`` the
     chain correction, ``None`` the exponent of a least-squares fit ``log λ_k ≈ c + a log(k − 1)``."""
     lam = np.maximum(eigenvalues, 1e-3)
@@ -515,8 +515,8 @@ def _corrected_gaps(eigenvalues: np.ndarray, exponent: float | None) -> np.ndarr
 
 
 def _relative_eigengap(f: dict[str, Any], exponent: float | None = 0.0) -> int:
-    """The number of states ``K >= 2`` with the largest :func:`_corrected_gaps`."""
-    return int(np.argmax(_corrected_gaps(_spectrum(f), exponent))) + 2
+    """The number of states ``K >= 2`` with the largest :func:`corrected_gaps`."""
+    return int(np.argmax(corrected_gaps(_spectrum(f), exponent))) + 2
 
 
 def _chain_null_check(n: int = 3000, dims: int = 30) -> dict[str, list[float]]:
@@ -537,7 +537,7 @@ def _recursive_chain_split(f: dict[str, Any], max_states: int = 10) -> np.ndarra
         if rows.size < 2 * _min_run(f):
             continue
         lam = spectral_state_labels(x[rows], n_states=1, random_state=0, max_landmarks=800, max_states=max_states - labels.max())[1]["eigenvalues"]
-        score = _corrected_gaps(lam, 2.0)
+        score = corrected_gaps(lam, 2.0)
         if score.size == 0 or score.max() <= 1.0:
             continue
         n_split = int(np.argmax(score)) + 2
@@ -957,9 +957,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             entry["true"] += int(np.size(truth))
         results[variant] = {s: {"covering": e["covering"] / e["n"], "found": e["found"], "true": e["true"]} for s, e in per_suite.items()}
         print(f"[boundaries bench] {variant} done", file=sys.stderr)
+    chosen = _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH))
     out = emit({"quick": args.quick, "variants": results, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),
-                "leave_one_suite_out": _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH)),
+                "leave_one_suite_out": chosen,
                 "chain_null_check": _chain_null_check()}, args.out)
     table = ["| variant | " + " | ".join(suites) + " |", "|---" * (len(suites) + 1) + "|"]
     for variant, by_suite in results.items():
@@ -968,8 +969,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         table += ["", "| states | " + " | ".join(suites) + " |", "|---" * (len(suites) + 1) + "|"]
         for j, k in enumerate(STATE_COUNTS):
             table.append(f"| {k} | " + " | ".join(f"{np.mean([c[j] for c in state_counts[s]['covering_by_count']]):.3f}" for s in suites) + " |")
-    chosen = _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH))
-    if chosen and len(chosen) > 1:  # each suite left out in turn: the variant best on the others, and its covering there
+    if len(chosen) > 1:  # each suite left out in turn: the variant best on the others, and its covering there
         table += ["", "Leave one suite out (among the variants run that do not read the truth): "
                   + "; ".join(f"{s} -> {c['chosen']} {c['covering']:.3f}" for s, c in chosen.items())]
     emit_table(table, args.out)
