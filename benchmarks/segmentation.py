@@ -190,7 +190,8 @@ def grating_joint(quick: bool) -> dict[str, Any]:
     chain_corrected = int(np.argmax(corrected_gaps(seg.spectral_info_["eigenvalues"], 2.0))) + 2
     by_states = {}
     for n_states in sorted({2, 3, int(seg.n_states_), chain_corrected}):
-        fixed = sp.DeepSegmenter(n_states=n_states, random_state=0, verbose=False).fit(demos)
+        # the library's own count is the fit above (the same clustering as asking for that count)
+        fixed = seg if n_states == seg.n_states_ else sp.DeepSegmenter(n_states=n_states, random_state=0, verbose=False).fit(demos)
         by_states[n_states] = {
             "adjusted_rand": float(adjusted_rand(truth, np.concatenate(fixed.labels_))),
             # each demo's states in the order they occur
