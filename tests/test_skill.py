@@ -18,7 +18,7 @@ from segpromp.exceptions import ModelFileError, ValidationError
 from segpromp.orientation import QuaternionChart
 from segpromp.rhythmic import RhythmicProMP, oscillation_share
 from segpromp.segmentation.base import BaseSegmenter
-from segpromp.skill import _align, _reference_order
+from segpromp.skill import _align, _edit_distance, _reference_order
 
 
 class GivenLabels(BaseSegmenter):
@@ -91,6 +91,19 @@ def test_reference_order_is_the_mode_then_the_medoid():
     assert _reference_order([(0, 1, 0), (0, 1, 0), (0, 1, 2, 0)]) == (0, 1, 0)
     assert _reference_order([(0, 1, 2), (0, 2), (0, 1)]) == (0, 1, 2)
     assert _align((0, 1, 3, 0), (0, 1, 0)) == [0, 1, -1, 2]
+    # a run in another state where the order has a phase is that phase (the approach of another session)
+    assert _align((4, 1), (3, 1, 2)) == [0, 1]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 3), min_size=1, max_size=7), st.lists(st.integers(0, 3), min_size=1, max_size=7))
+def test_align_is_an_alignment_of_least_edit_distance(sequence, order):
+    match = _align(tuple(sequence), tuple(order))
+    matched = [(i, j) for i, j in enumerate(match) if j >= 0]
+    assert all(j1 < j2 for (_, j1), (_, j2) in zip(matched, matched[1:]))  # in order, each phase at most once
+    substitutions = sum(sequence[i] != order[j] for i, j in matched)
+    cost = (len(sequence) - len(matched)) + (len(order) - len(matched)) + substitutions
+    assert cost == _edit_distance(tuple(sequence), tuple(order))
 
 
 def test_fit_learns_phase_graph_kinds_and_durations(fitted):
@@ -388,15 +401,47 @@ def test_auto_structure_drops_segments_the_demonstrations_do_not_share():
     assert forced.structure_ == "phases" and forced.n_phases_ == 2 and forced.structure_errors_ is None
 
 
-def test_auto_structure_compares_one_phase_that_leaves_parts_of_demonstrations_out():
-    """One phase is the whole structure only when it spans every demonstration."""
+def test_auto_structure_has_nothing_to_choose_with_one_phase():
+    """One phase spans every demonstration, whatever its state there: it is the whole structure."""
     rng = np.random.RandomState(0)
     demos = [_min_jerk(np.zeros(2), np.array([1.0, 0.5]) + rng.normal(0, 0.02, 2), 150) + rng.normal(0, 1e-3, (150, 2)) for _ in range(6)]
     one_state = [np.zeros(150, dtype=int) for _ in demos]
     assert sp.Skill(segmenter=GivenLabels(one_state), random_state=0).fit(demos).structure_errors_ is None
     other = [lab + 1 if d < 2 else lab for d, lab in enumerate(one_state)]  # two demonstrations in another state
     skill = sp.Skill(segmenter=GivenLabels(other), random_state=0).fit(demos)
-    assert set(skill.structure_errors_) == {"phases", "whole"}
+    assert skill.structure_errors_ is None and skill.instances_ == [[(d, 0, 150) for d in range(6)]]
+
+
+class ChosenStates(BaseSegmenter):
+    """Its own choice of states (``n_states=None``) or two states: the labels given for each."""
+
+    _requested_states = "n_states"
+
+    def __init__(self, own=None, two=None, n_states=None):
+        self.own, self.two, self.n_states = own, two, n_states
+
+    def _fit_labels(self, recordings):
+        return [np.asarray(lab) for lab in (self.own if self.n_states is None else self.two)]
+
+
+@pytest.mark.parametrize("own_error, kept", [(3.0, "two_states"), (1.0, "phases")])
+def test_auto_structure_weighs_two_states_against_the_segmenters_own_choice(monkeypatch, own_error, kept):
+    """The segmenter's own states (four phases) against two states (three phases), then the better against one primitive."""
+    demos, labels = task_demos(amplitude=0.2, spread=0.0)
+    own = [np.where((lab == 1) & (np.arange(lab.size) > lab.size // 2), 3, lab) for lab in labels]  # the grating cut in two
+    two = [np.where(lab == 2, 0, lab) for lab in labels]  # 0 1 0: the approach and the retreat share a state
+    folds = {4: np.full(6, own_error), 3: np.full(6, 2.0), 1: np.full(6, 5.0)}  # by number of phases
+    monkeypatch.setattr(sp.Skill, "_held_out_errors", lambda self, instances, *args: folds[len(instances)])
+    skill = sp.Skill(segmenter=ChosenStates(own, two), random_state=0).fit(demos)
+    assert skill.structure_errors_ == {"phases": own_error, "two_states": 2.0, "whole": 5.0}
+    assert skill.structure_ == "phases" and skill.n_phases_ == (3 if kept == "two_states" else 4)
+    assert skill.segmenter_.n_states == (2 if kept == "two_states" else None)
+    np.testing.assert_array_equal(np.flatnonzero(np.diff(skill.labels_[0])), np.flatnonzero(np.diff((two if kept == "two_states" else own)[0])))
+    # a number of states the user gave, or structure="phases", is used as it is
+    given = sp.Skill(segmenter=ChosenStates(own, two, n_states=2), random_state=0).fit(demos)
+    assert set(given.structure_errors_) == {"phases", "whole"} and given.n_phases_ == 3
+    forced = sp.Skill(segmenter=ChosenStates(own, two), structure="phases", random_state=0).fit(demos)
+    assert forced.structure_errors_ is None and forced.n_phases_ == 4
 
 
 @pytest.mark.parametrize("phases, whole, kept", [

@@ -166,18 +166,19 @@ def _reference_order(sequences: list[tuple[int, ...]]) -> tuple[int, ...]:
 
 
 def _align(sequence: tuple[int, ...], order: tuple[int, ...]) -> list[int]:
-    """For each run of ``sequence``, the phase of ``order`` it is matched to (longest common subsequence), or -1."""
+    """For each run of ``sequence``, the phase of ``order`` it is matched to by a least-edit alignment, or -1."""
     n, m = len(sequence), len(order)
-    table = np.zeros((n + 1, m + 1), dtype=int)
+    cost = np.zeros((n + 1, m + 1), dtype=int)
+    cost[n, :], cost[:, m] = m - np.arange(m + 1), n - np.arange(n + 1)
     for i in range(n - 1, -1, -1):
         for j in range(m - 1, -1, -1):
-            table[i, j] = table[i + 1, j + 1] + 1 if sequence[i] == order[j] else max(table[i + 1, j], table[i, j + 1])
+            cost[i, j] = min(cost[i + 1, j + 1] + (sequence[i] != order[j]), cost[i + 1, j] + 1, cost[i, j + 1] + 1)
     match, i, j = [-1] * n, 0, 0
     while i < n and j < m:
-        if sequence[i] == order[j]:
+        if cost[i, j] == cost[i + 1, j + 1] + (sequence[i] != order[j]):
             match[i] = j
             i, j = i + 1, j + 1
-        elif table[i + 1, j] >= table[i, j + 1]:
+        elif cost[i, j] == cost[i + 1, j] + 1:
             i += 1
         else:
             j += 1
@@ -334,6 +335,19 @@ def _join(previous: _Piece, following: _Piece) -> None:
     following.pin(start_rows, value, value_cov)
 
 
+def _phases_of(segmenter: BaseSegmenter) -> tuple[list[np.ndarray], list[tuple[int, ...]], tuple[int, ...], list[list[tuple[int, int, int]]]]:
+    """A fitted segmenter's labels (short runs merged), state sequences, the task's order and each phase's instances."""
+    labels = [merge_short_segments(lab, 2) for lab in segmenter.labels_]
+    runs = [labels_to_segments(lab) for lab in labels]
+    sequences = [tuple(int(state) for *_, state in r) for r in runs]
+    order = _reference_order(sequences)
+    instances: list[list[tuple[int, int, int]]] = [[] for _ in order]
+    for demo, (demo_runs, seq) in enumerate(zip(runs, sequences)):
+        for phase, start, stop in _phase_spans(demo_runs, _align(seq, order)):
+            instances[phase].append((demo, start, stop))
+    return labels, sequences, order, instances
+
+
 class Skill(BaseEstimator):
     """A task learned from demonstrations: phase graph, phase durations, one primitive per phase.
 
@@ -372,7 +386,11 @@ class Skill(BaseEstimator):
         must earn their place: a choice by the lower error alone follows the noise of a
         dozen folds. Ranks, not means: one held-out demonstration that no model predicts
         counts as one fold. Four demonstrations or fewer cannot reach that level (the
-        smallest p-value of ``n`` folds is ``2⁻ⁿ``), and keep one primitive.
+        smallest p-value of ``n`` folds is ``2⁻ⁿ``), and keep one primitive. Where the
+        segmenter chose its own number of states (its ``n_states`` is None) and chose more
+        than two, its phases with two states compete as well, and the one of lower median
+        error is tested: a number of states that tells one recording's motions apart can give
+        a recording session states the other demonstrations do not share.
     random_state : None, int or RandomState
         Seed of the default segmenter and of the context models.
 
@@ -385,11 +403,12 @@ class Skill(BaseEstimator):
         whole demonstrations (two phases or more, or one that leaves parts of some out): the
         median leave-one-out DTW error of each structure (the rollout from the left-out
         demonstration's start against it, both resampled to 400 points, positions and
-        rotation vector each in units of their spread over the demonstrations).
+        rotation vector each in units of their spread over the demonstrations): ``"phases"``,
+        ``"whole"`` and, where the segmenter was refitted with two states, ``"two_states"``.
     structure_p_value_ : float or None
         Where ``structure_errors_`` is set: the p-value of the test that chose the structure.
     segmenter_ : segmenter
-        The fitted segmenter.
+        The fitted segmenter whose phases are used (with two states where those were chosen).
     labels_ : list of ndarray
         The state of every step of each demonstration (short runs merged).
     phase_order_ : PhaseGraph
@@ -490,36 +509,39 @@ class Skill(BaseEstimator):
         tangent = [chart.to_tangent(r) if chart else r for r in recordings]
 
         segmenter = self._make_segmenter().fit(tangent)
-        labels = [merge_short_segments(lab, 2) for lab in segmenter.labels_]
-        runs = [labels_to_segments(lab) for lab in labels]
-        sequences = [tuple(int(state) for *_, state in r) for r in runs]
-        order = _reference_order(sequences)
-        instances: list[list[tuple[int, int, int]]] = [[] for _ in order]
-        for demo, (demo_runs, seq) in enumerate(zip(runs, sequences)):
-            for phase, start, stop in _phase_spans(demo_runs, _align(seq, order)):
-                instances[phase].append((demo, start, stop))
-
-        whole = ((0,), [[(d, 0, r.shape[0]) for d, r in enumerate(tangent)]])
-        candidates = {"phases": (order, instances), "whole": whole}
-        structure = self.structure
+        segmentations = {"phases": (segmenter, *_phases_of(segmenter))}
+        states = segmenter._requested_states
+        if self.structure == "auto" and len(recordings) >= 3 and states and getattr(segmenter, states) is None and segmenter.n_states_ > 2:
+            # the coarsest segmentation into phases competes with the segmenter's own choice:
+            # the number of states that tells a recording's motions apart best is not always
+            # one whose phases every demonstration shares (a state of one recording session)
+            coarse = clone(segmenter).set_params(**{states: 2}).fit(tangent)
+            segmentations["two_states"] = (coarse, *_phases_of(coarse))
+        whole = [[(d, 0, r.shape[0]) for d, r in enumerate(tangent)]]
+        structure, chosen = self.structure, "phases"
         self.structure_errors_ = self.structure_p_value_ = None
         self.chart_, self.n_dims_ = chart, n_dims
         self.dt_ = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
         if structure == "auto":
             # one phase that spans every demonstration is the whole structure: nothing to choose
-            if instances != whole[1] and len(recordings) >= 3:
-                errors = {name: self._held_out_errors(members, tangent, times, ctx, recordings) for name, (_, members) in candidates.items()}
+            phased = {name: found for name, found in segmentations.items() if found[-1] != whole}
+            if phased and len(recordings) >= 3:
+                errors = {name: self._held_out_errors(found[-1], tangent, times, ctx, recordings) for name, found in phased.items()}
+                errors["whole"] = self._held_out_errors(whole, tangent, times, ctx, recordings)
                 self.structure_errors_ = {name: float(np.median(e)) for name, e in errors.items()}
-                self.structure_p_value_ = _paired_p_value(errors["phases"], errors["whole"])
+                chosen = min(phased, key=lambda name: self.structure_errors_[name])
+                self.structure_p_value_ = _paired_p_value(errors[chosen], errors["whole"])
                 structure = "phases" if self.structure_p_value_ < STRUCTURE_ALPHA else "whole"
             else:
                 structure = "phases"
-        order, instances = candidates[structure]
+        segmenter, labels, sequences, order, instances = segmentations[chosen]
+        if structure == "whole":
+            sequences, order, instances = [(0,)] * len(recordings), (0,), whole
         self._build(instances, tangent, times, ctx, len(recordings))
         self.structure_ = structure
         self.segmenter_ = segmenter
         self.labels_ = labels
-        self.phase_order_ = _phase_graph(sequences if structure == "phases" else [(0,)] * len(recordings), order)
+        self.phase_order_ = _phase_graph(sequences, order)
         self.instances_ = instances
         return self
 
