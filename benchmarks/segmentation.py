@@ -20,7 +20,7 @@ means over the suite, the change points found against the true number (summed ov
 so that under- and over-segmentation show), and the wall-clock seconds for the whole suite. ``grating_joint``:
 DeepSegmenter fitted on all 12 grating demonstrations at once, adjusted Rand index of its
 state labels against the true phases; also with ``n_states`` given (2, 3, the library's choice
-and the chain-corrected eigengap's), each demo's states in the order they occur. ``--scale``: one 100 000-step 7-D ``synthetic_task``
+and the plain relative eigengap's), each demo's states in the order they occur. ``--scale``: one 100 000-step 7-D ``synthetic_task``
 recording with 32 segments through DeepSegmenter, time and peak memory (the process's peak resident set growth, which sees
 torch's allocations too).
 
@@ -186,10 +186,10 @@ def grating_joint(quick: bool) -> dict[str, Any]:
     covers = [covering(data.change_points[i], cp, d.shape[0]) for i, cp, d in zip(idx, seg.change_points_, demos)]
     from segmentation_boundaries import corrected_gaps
 
-    # the number of states the chain-corrected eigengap would choose (README, issue 14)
-    chain_corrected = int(np.argmax(corrected_gaps(seg.spectral_info_["eigenvalues"], 2.0))) + 2
+    # the number of states the plain relative eigengap, the library's until 2026-12-21, would choose
+    relative = int(np.argmax(corrected_gaps(seg.spectral_info_["eigenvalues"], 0.0))) + 2
     by_states = {}
-    for n_states in sorted({2, 3, int(seg.n_states_), chain_corrected}):
+    for n_states in sorted({2, 3, int(seg.n_states_), relative}):
         # the library's own count is the fit above (the same clustering as asking for that count)
         fixed = seg if n_states == seg.n_states_ else sp.DeepSegmenter(n_states=n_states, random_state=0, verbose=False).fit(demos)
         by_states[n_states] = {
@@ -201,7 +201,7 @@ def grating_joint(quick: bool) -> dict[str, Any]:
         "adjusted_rand": float(adjusted_rand(truth, np.concatenate(seg.labels_))),
         "covering": float(np.mean(covers)),
         "n_states": int(seg.n_states_),
-        "chain_corrected_states": chain_corrected,
+        "relative_gap_states": relative,
         "seconds": seconds,
         "by_states": by_states,
     }
@@ -266,8 +266,8 @@ def markdown(results: dict[str, Any]) -> str:
         rows.append("")
         rows.append(
             f"DeepSegmenter on all grating demos at once: ARI {j['adjusted_rand']:.3f}, "
-            f"covering {j['covering']:.3f}, {j['n_states']} states, {j['seconds']:.1f} s; the chain-corrected gap "
-            f"would choose {j['chain_corrected_states']}; with n_states given: "
+            f"covering {j['covering']:.3f}, {j['n_states']} states, {j['seconds']:.1f} s; the plain relative gap "
+            f"would choose {j['relative_gap_states']}; with n_states given: "
             + "; ".join(f"{k} states ARI {v['adjusted_rand']:.3f}, sequences {' '.join(v['sequences'])}" for k, v in j["by_states"].items())
         )
     if "scale" in results:

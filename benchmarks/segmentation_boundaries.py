@@ -14,9 +14,10 @@ is kept, and each variant below replaces only what turns them into change points
   (α = 0.01), solved exactly (ruptures ``KernelCPD(kernel="linear")``);
 * ``occupancy``: regimes as distributions over the window states (Krichevsky–Trofimov code of
   each segment's state counts over ``τ = h / 2`` windows, ``log(n / τ)`` per change point);
-* ``relative_eigengap``: the library's number of states, ``argmax_K λ_{K+1} / λ_K``, recomputed here
-  with k-means seeded 0 like the other state-count variants (``current`` uses the fit's own seed);
-* ``chain_corrected_eigengap``: the relative gap over the one of a drifting trajectory without
+* ``relative_eigengap``: the library's number of states until 2026-12-21, ``argmax_K λ_{K+1} / λ_K``,
+  with k-means seeded 0 like the other state-count variants;
+* ``chain_corrected_eigengap``: the library's number of states since 2026-12-21, recomputed here with
+  k-means seeded 0 (``current`` uses the fit's own seed): the relative gap over the one of a drifting trajectory without
   states, whose graph is a chain: ``λ_k ∝ (k − 1)²``, so ``λ_{K+1} / λ_K = (K / (K − 1))²`` (4 at two
   states) with no state in the data (the JSON's ``chain_null_check``: the ratios of a 30-D Brownian
   trajectory's graph, next to the chain's); then the current path;
@@ -30,7 +31,7 @@ is kept, and each variant below replaces only what turns them into change points
   least cost ``Σ_ij Z_ij² / max_j Z_ij²``, as their quality ``1 − (J / m − 1) / K``), then the current path;
 * ``state_count_medoid``: the ``K = 1 .. 10`` whose current path agrees best (symmetric covering,
   summed) with the paths of the other nine: the medoid of the ten segmentations;
-* ``states_4``, ``states_10``: four or ten states instead of the relative eigengap, then the current path
+* ``states_4``, ``states_10``: four or ten states instead of the library's number, then the current path
   (ten: the most the eigengap may choose; the path and its regimes then decide what is a phase);
 * ``edges_scored``: the current path with the windows within half a window of either end (which
   read padding) scored like the others, as the library did before 2026-12-20;
@@ -51,7 +52,7 @@ is kept, and each variant below replaces only what turns them into change points
 * ``micro_states_occupancy``: ten states, then the occupancy code above (a regime is a
   distribution over many small states, as in bag-of-states segmentation);
 * ``learned_only``, ``embedding_only``, ``embedding_and_descriptors``: the states clustered
-  (relative eigengap, as the library does) from one block of features instead of the GRU
+  (the library's number of states) from one block of features instead of the GRU
   states joined with the raw descriptors: the GRU states alone, the autoencoder's embeddings
   alone (averaged over one window, like the GRU states), or the embeddings joined with the raw
   descriptors; then the current path on those features;
@@ -77,11 +78,11 @@ is kept, and each variant below replaces only what turns them into change points
   are placed uniformly in time, so an edge of lag ``d`` crosses split ``t`` of ``n`` rows with probability
   ``min(t, d, n − t, n − d) / (n − d)``; the crossing count is scored against the sum of these (mean) and
   of their binomial variances, edges taken as independent;
-* ``states_exclusion_2h``, ``states_exclusion_2h_no_chain``: the states clustered (relative eigengap)
+* ``states_exclusion_2h``, ``states_exclusion_2h_no_chain``: the states clustered (the library's number)
   on a kNN graph whose rows link no neighbours closer in time than ``2 h`` rows (trivial matches of
   overlapping windows, as a matrix profile's exclusion zone), with and without the links between
   consecutive landmarks; then the current path;
-* ``states_local_scaling``: the states clustered (relative eigengap) on the kNN graph with
+* ``states_local_scaling``: the states clustered (the library's number) on the kNN graph with
   Zelnik-Manor & Perona's (2004) local scaling ``W_ij = exp(−d²_ij / 2 σ_i σ_j)``, ``σ_i`` the distance
   of row ``i`` to its ``k``-th neighbour, instead of one ``σ`` for all rows; then the current path;
 * ``states_parallel_analysis``: the number of states from Horn's parallel analysis of the graph's
@@ -642,7 +643,7 @@ def _current_path(f: dict[str, Any]) -> np.ndarray:
 
 
 def _clustered_with(f: dict[str, Any], **graph: Any) -> np.ndarray:
-    """The library's clustering (relative eigengap) on a kNN graph built with other ``graph`` settings."""
+    """The library's clustering (and number of states) on a kNN graph built with other ``graph`` settings."""
     return cluster_states(f["features"], None, 0, **graph)[0]
 
 

@@ -231,3 +231,24 @@ def test_segmentation_and_embedding_plots(tmp_path) -> None:
         plot_embedding(seg.hidden_states_, window_labels[:-1])
 
 
+
+
+def test_state_count_is_the_eigengap_beyond_a_drifts():
+    from segpromp.segmentation.deep import _chain_corrected_eigengap
+
+    chain = np.arange(11.0) ** 2 / 100.0  # λ_k ∝ (k − 1)²: the graph of a drift without states
+    stepped = chain * np.where(np.arange(11) >= 4, 1.5, 1.0)  # 4 states: λ_5 on stand out
+    ratios = stepped[2:] / stepped[1:-1]
+    assert int(np.argmax(ratios)) + 2 == 2  # the plain relative gap: 4 at two states, whatever the data
+    assert _chain_corrected_eigengap(stepped) == 4
+    assert _chain_corrected_eigengap(np.array([0.0, 0.5])) == 1
+
+
+def test_a_drifting_trajectorys_graph_has_the_chains_eigengaps():
+    """The premise of the correction, on the graph DeepSegmenter clusters: a 30-D random walk's gaps are the chain's."""
+    from segpromp.segmentation.spectral import spectral_state_labels
+
+    walk = np.cumsum(np.random.default_rng(0).standard_normal((3000, 30)), axis=0)
+    lam = spectral_state_labels(walk, n_states=1, random_state=0, max_landmarks=800, max_states=10)[1]["eigenvalues"]
+    k = np.arange(2, 5, dtype=float)
+    np.testing.assert_allclose(lam[2:5] / lam[1:4], (k / (k - 1.0)) ** 2, rtol=0.1)

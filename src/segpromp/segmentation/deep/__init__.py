@@ -13,8 +13,9 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    hidden states (averaged over one window) joined with raw descriptors at the same centres
    (phase-invariant amplitude, local level, slope and spread), each block scaled to a total
    variance of 1, are clustered on a Gaussian-affinity kNN graph; the number of states is
-   the relative eigengap of the normalised Laplacian, ``argmax_K λ_{K+1} / λ_K``. All
-   recordings are clustered together, so a state means the same in each.
+   where the relative eigengap of the normalised Laplacian most exceeds the one of a drift
+   without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``. All recordings are clustered
+   together, so a state means the same in each.
 4. **Boundaries** (:mod:`segpromp.segmentation.boundaries`). One criterion decides which
    state switches are change points: the state path of minimum description length, with
    every phase at least ``min_duration`` long (default one window). Each state is a Gaussian
@@ -90,7 +91,8 @@ class DeepSegmenter(BaseSegmenter):
     ----------
     n_states : int, optional
         Number of states to cluster into (an upper bound on ``n_states_``, see
-        :class:`~segpromp.segmentation.base.BaseSegmenter`); chosen by the relative eigengap when None.
+        :class:`~segpromp.segmentation.base.BaseSegmenter`); chosen when None where the eigengap most
+        exceeds the one of a drift without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``.
     window : int, optional
         Window length in steps; the dominant period (at least 8) when None.
     min_duration : int, optional
@@ -301,7 +303,7 @@ def _z_scored(recordings: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def cluster_states(features: np.ndarray, n_states: int | None, random_state: int, **graph: Any) -> tuple[np.ndarray, dict[str, Any]]:
-    """Stage 3's eq. (2) clustering of window features: ``n_states`` states, or the relative eigengap's number when None.
+    """Stage 3's eq. (2) clustering of window features: ``n_states`` states, or ``_chain_corrected_eigengap``'s number when None.
 
     ``graph``: other settings of :func:`~segpromp.segmentation.spectral.spectral_state_labels`'s graph.
     """
@@ -310,16 +312,25 @@ def cluster_states(features: np.ndarray, n_states: int | None, random_state: int
     cluster = dict(random_state=random_state, max_landmarks=_LANDMARKS, max_states=_MAX_STATES, **graph)
     labels, info = spectral_state_labels(features, n_states=n_states, **cluster)
     if n_states is None:
-        chosen = _relative_eigengap(info["eigenvalues"])
+        chosen = _chain_corrected_eigengap(info["eigenvalues"])
         if chosen != info["n_states"]:
             labels, info = spectral_state_labels(features, n_states=chosen, **cluster)
     return labels, info
 
 
-def _relative_eigengap(eigenvalues: np.ndarray) -> int:
-    """Number of states ``K >= 2`` maximising ``λ_{K+1} / λ_K`` (1 when fewer than 3 eigenvalues)."""
-    lam = np.asarray(eigenvalues, dtype=np.float64)
+def _chain_corrected_eigengap(eigenvalues: np.ndarray) -> int:
+    """Number of states ``K >= 2`` whose relative eigengap most exceeds the one of a drift (1 when fewer than 3 eigenvalues).
+
+    A recording that drifts without ever returning to a state gives a graph that is a chain
+    (consecutive windows are each other's neighbours), whose normalised Laplacian has
+    eigenvalues growing as ``(k − 1)²``: ``λ_{K+1} / λ_K = (K / (K − 1))²``, 4 at two states,
+    with no state in the data. The plain relative gap ``argmax_K λ_{K+1} / λ_K`` therefore
+    leans to two states; measured against the chain's, the gap is
+    ``(λ_{K+1} / λ_K) ((K − 1) / K)²``, and ``K`` is where it is largest (eigenvalues floored
+    at 1e-3: the graph of a recording with one state has ``λ_2 ≈ 0``).
+    """
+    lam = np.maximum(np.asarray(eigenvalues, dtype=np.float64), 1e-3)
     if lam.size < 3:
         return 1
-    ratios = lam[2:] / np.maximum(lam[1:-1], 1e-3)
-    return int(np.argmax(ratios)) + 2
+    k = np.arange(2, lam.size, dtype=np.float64)
+    return int(np.argmax(lam[2:] / lam[1:-1] * ((k - 1.0) / k) ** 2)) + 2
