@@ -162,7 +162,7 @@ import segpromp as sp
 from _common import emit, emit_table
 from segmentation import SUITES, load_suite
 from segpromp.segmentation import boundaries
-from segpromp.segmentation.deep import cluster_states
+from segpromp.segmentation.deep import _eigengap_scores, cluster_states
 from segpromp.segmentation.features import standardised_block
 from segpromp.segmentation.metrics import covering
 from segpromp.segmentation.spectral import spectral_state_labels
@@ -508,11 +508,10 @@ def _spectrum(f: dict[str, Any], vectors: bool = False) -> np.ndarray:
 def corrected_gaps(eigenvalues: np.ndarray, exponent: float | None) -> np.ndarray:
     """``(λ_{K+1} / λ_K) ((K − 1) / K)^a`` for ``K = 2, 3, ...``: ``a = 0`` the relative gap, ``a = 2`` the
     chain correction, ``None`` the exponent of a least-squares fit ``log λ_k ≈ c + a log(k − 1)``."""
-    lam = np.maximum(eigenvalues, 1e-3)
-    k = np.arange(2, lam.size, dtype=np.float64)
     if exponent is None:
+        lam = np.maximum(eigenvalues, 1e-3)
         exponent = float(np.polyfit(np.log(np.arange(1, lam.size)), np.log(lam[1:]), 1)[0])
-    return lam[2:] / lam[1:-1] * ((k - 1.0) / k) ** exponent
+    return _eigengap_scores(eigenvalues, exponent)
 
 
 def _relative_eigengap(f: dict[str, Any], exponent: float | None = 0.0) -> int:

@@ -231,8 +231,6 @@ def test_segmentation_and_embedding_plots(tmp_path) -> None:
         plot_embedding(seg.hidden_states_, window_labels[:-1])
 
 
-
-
 def test_state_count_is_the_eigengap_beyond_a_drifts():
     from segpromp.segmentation.deep import _chain_corrected_eigengap
 

@@ -22,7 +22,7 @@ from collections import Counter
 from dataclasses import dataclass
 from numbers import Integral
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from scipy.interpolate import interp1d
@@ -335,8 +335,17 @@ def _join(previous: _Piece, following: _Piece) -> None:
     following.pin(start_rows, value, value_cov)
 
 
-def _phases_of(segmenter: BaseSegmenter) -> tuple[list[np.ndarray], list[tuple[int, ...]], tuple[int, ...], list[list[tuple[int, int, int]]]]:
-    """A fitted segmenter's labels (short runs merged), state sequences, the task's order and each phase's instances."""
+class _Phases(NamedTuple):
+    """A fitted segmenter's phases: its labels (short runs merged), state sequences, the task's order, each phase's instances."""
+
+    segmenter: BaseSegmenter
+    labels: list[np.ndarray]
+    sequences: list[tuple[int, ...]]
+    order: tuple[int, ...]
+    instances: list[list[tuple[int, int, int]]]
+
+
+def _phases_of(segmenter: BaseSegmenter) -> _Phases:
     labels = [merge_short_segments(lab, 2) for lab in segmenter.labels_]
     runs = [labels_to_segments(lab) for lab in labels]
     sequences = [tuple(int(state) for *_, state in r) for r in runs]
@@ -345,7 +354,7 @@ def _phases_of(segmenter: BaseSegmenter) -> tuple[list[np.ndarray], list[tuple[i
     for demo, (demo_runs, seq) in enumerate(zip(runs, sequences)):
         for phase, start, stop in _phase_spans(demo_runs, _align(seq, order)):
             instances[phase].append((demo, start, stop))
-    return labels, sequences, order, instances
+    return _Phases(segmenter, labels, sequences, order, instances)
 
 
 class Skill(BaseEstimator):
@@ -509,14 +518,14 @@ class Skill(BaseEstimator):
         tangent = [chart.to_tangent(r) if chart else r for r in recordings]
 
         segmenter = self._make_segmenter().fit(tangent)
-        segmentations = {"phases": (segmenter, *_phases_of(segmenter))}
+        segmentations = {"phases": _phases_of(segmenter)}
         states = segmenter._requested_states
         if self.structure == "auto" and len(recordings) >= 3 and states and getattr(segmenter, states) is None and segmenter.n_states_ > 2:
             # the coarsest segmentation into phases competes with the segmenter's own choice:
             # the number of states that tells a recording's motions apart best is not always
             # one whose phases every demonstration shares (a state of one recording session)
             coarse = clone(segmenter).set_params(**{states: 2}).fit(tangent)
-            segmentations["two_states"] = (coarse, *_phases_of(coarse))
+            segmentations["two_states"] = _phases_of(coarse)
         whole = [[(d, 0, r.shape[0]) for d, r in enumerate(tangent)]]
         structure, chosen = self.structure, "phases"
         self.structure_errors_ = self.structure_p_value_ = None
@@ -524,9 +533,9 @@ class Skill(BaseEstimator):
         self.dt_ = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
         if structure == "auto":
             # one phase that spans every demonstration is the whole structure: nothing to choose
-            phased = {name: found for name, found in segmentations.items() if found[-1] != whole}
+            phased = {name: found for name, found in segmentations.items() if found.instances != whole}
             if phased and len(recordings) >= 3:
-                errors = {name: self._held_out_errors(found[-1], tangent, times, ctx, recordings) for name, found in phased.items()}
+                errors = {name: self._held_out_errors(found.instances, tangent, times, ctx, recordings) for name, found in phased.items()}
                 errors["whole"] = self._held_out_errors(whole, tangent, times, ctx, recordings)
                 self.structure_errors_ = {name: float(np.median(e)) for name, e in errors.items()}
                 chosen = min(phased, key=lambda name: self.structure_errors_[name])

@@ -318,6 +318,14 @@ def cluster_states(features: np.ndarray, n_states: int | None, random_state: int
     return labels, info
 
 
+def _eigengap_scores(eigenvalues: np.ndarray, exponent: float = 2.0) -> np.ndarray:
+    """``(λ_{K+1} / λ_K) ((K − 1) / K)^a`` for ``K = 2, 3, ...``: ``a = 2`` each relative gap over a chain's,
+    ``a = 0`` the plain relative gap (eigenvalues floored at 1e-3: a graph of one state has ``λ_2 ≈ 0``)."""
+    lam = np.maximum(np.asarray(eigenvalues, dtype=np.float64), 1e-3)
+    k = np.arange(2, lam.size, dtype=np.float64)
+    return lam[2:] / lam[1:-1] * ((k - 1.0) / k) ** exponent
+
+
 def _chain_corrected_eigengap(eigenvalues: np.ndarray) -> int:
     """Number of states ``K >= 2`` whose relative eigengap most exceeds the one of a drift (1 when fewer than 3 eigenvalues).
 
@@ -326,11 +334,7 @@ def _chain_corrected_eigengap(eigenvalues: np.ndarray) -> int:
     eigenvalues growing as ``(k − 1)²``: ``λ_{K+1} / λ_K = (K / (K − 1))²``, 4 at two states,
     with no state in the data. The plain relative gap ``argmax_K λ_{K+1} / λ_K`` therefore
     leans to two states; measured against the chain's, the gap is
-    ``(λ_{K+1} / λ_K) ((K − 1) / K)²``, and ``K`` is where it is largest (eigenvalues floored
-    at 1e-3: the graph of a recording with one state has ``λ_2 ≈ 0``).
+    ``(λ_{K+1} / λ_K) ((K − 1) / K)²`` (``_eigengap_scores``), and ``K`` is where it is largest.
     """
-    lam = np.maximum(np.asarray(eigenvalues, dtype=np.float64), 1e-3)
-    if lam.size < 3:
-        return 1
-    k = np.arange(2, lam.size, dtype=np.float64)
-    return int(np.argmax(lam[2:] / lam[1:-1] * ((k - 1.0) / k) ** 2)) + 2
+    scores = _eigengap_scores(eigenvalues)
+    return int(np.argmax(scores)) + 2 if scores.size else 1
