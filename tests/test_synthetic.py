@@ -109,7 +109,8 @@ def test_grating_task_phases_durations_and_contexts(seed: int, quaternions: bool
         durations = np.bincount(lab)
         assert np.all(np.diff(lab) >= 0) and durations.size == 3  # reach, grate, retreat, in that order
         assert 110 <= durations[0] <= 129 and 370 <= durations[1] <= 429 and 80 <= durations[2] <= 99
-        assert abs(c) <= 0.1 and abs(y[lab == 1, 0].mean() - (0.4 + c)) < 0.02  # the grating happens at the context's x
+        # the grating happens at the context's x, to within the work point's jitter (σ 5 mm: 7σ, never by chance)
+        assert abs(c) <= 0.1 and abs(y[lab == 1, 0].mean() - (0.4 + c)) < 0.035
         assert np.linalg.norm(np.diff(y[:, :3], axis=0), axis=1).max() < 0.02  # continuous: no jump between phases
         np.testing.assert_allclose(y[-1, :3], [0.0, 0.2, 0.4], atol=1e-3)
         if quaternions:
