@@ -1,19 +1,30 @@
 """Issue 14 experiments: other boundary stages on DeepSegmenter's own features, every suite.
 
 DeepSegmenter (``random_state=0``) is fitted once per recording of the six suites of
-``segmentation.py``; its stage-4 input (the clustered window features and the window states)
+``segmentation.py``; its stage-3 output (the clustered window features and the window states)
 is kept, and each variant below replaces only what turns them into change points:
 
-* ``current``: the library's boundary stage: the minimum-description-length state path (the
-  windows within half a window of either end, which read padding, costing the same in every
-  state), its runs then grouped into regimes (``boundaries.regime_paths``, ``τ_r = h / 2``);
-* ``path_only``: the state path alone, without regimes (the library's stage before regimes);
-* ``penalty_x3``: the same with three times the change-point code length;
+* ``current``: the library's boundary stage since 2026-12-23: the window states cut into the phases
+  of least description length, each a distribution over the states (Krichevsky–Trofimov code, one
+  draw per ``τ = h / 2`` windows, ``log(n / τ)`` per change point, every phase at least one window),
+  named by type (``boundaries.regime_paths``);
+* ``previous_stage``: the library's stage until 2026-12-23 (``state_path.py``): first the state path of
+  minimum description length (each state a Gaussian over the features, ``τ = 2 h``, a change point
+  ``log(n / τ) + log(K − 1)``, the windows within half a window of either end, which read padding,
+  costing the same in every state), then its runs grouped into regimes by the same code as
+  ``current``, each named after its most frequent state;
+* ``majority_named``: ``current`` with each phase named after its most frequent state instead of its
+  type (neighbouring phases that share that state become one);
+* ``regime_mixture``: states and phases in one description length: every row's state free (the
+  Gaussian code of its features plus its phase's code of the state), the phases as ``current``,
+  minimised alternately from the clustering's labels;
+* ``path_only``: the previous stage's state path alone, without regimes (the library's stage before regimes);
+* ``penalty_x3``: ``current`` with three times the change-point code length;
 * ``free_means_chi2``: a change in the mean of the features, whitened by their lag-one-window
   differences, each segment its own mean, penalty the χ² false-alarm level ``½ χ²_F(α / n_eff)``
   (α = 0.01), solved exactly (ruptures ``KernelCPD(kernel="linear")``);
-* ``occupancy``: regimes as distributions over the window states (Krichevsky–Trofimov code of
-  each segment's state counts over ``τ = h / 2`` windows, ``log(n / τ)`` per change point);
+* ``occupancy``: ``current`` with every phase its own name (its own implementation, without pruning:
+  a check of the library's search);
 * ``relative_eigengap``: the library's number of states until 2026-12-21, ``argmax_K λ_{K+1} / λ_K``,
   with k-means seeded 0 like the other state-count variants;
 * ``chain_corrected_eigengap``: the library's number of states since 2026-12-21, recomputed here with
@@ -33,7 +44,7 @@ is kept, and each variant below replaces only what turns them into change points
   summed) with the paths of the other nine: the medoid of the ten segmentations;
 * ``states_4``, ``states_10``: four or ten states instead of the library's number, then the current path
   (ten: the most the eigengap may choose; the path and its regimes then decide what is a phase);
-* ``edges_scored``: the current path with the windows within half a window of either end (which
+* ``edges_scored``: the previous stage with the windows within half a window of either end (which
   read padding) scored like the others, as the library did before 2026-12-20;
 * ``suss_window``: DeepSegmenter refitted with the window chosen by SuSS (claspy) instead of
   the red-noise period, then the current path;
@@ -56,13 +67,11 @@ is kept, and each variant below replaces only what turns them into change points
   states joined with the raw descriptors: the GRU states alone, the autoencoder's embeddings
   alone (averaged over one window, like the GRU states), or the embeddings joined with the raw
   descriptors; then the current path on those features;
-* ``regimes_tau_2h``, ``regimes_tau_min_run``, ``regimes_tau_runs``: the state path grouped into
-  regimes as the library does, with another ``τ_r`` than its ``h / 2``: the state path's ``τ = 2 h``;
-  the path's shortest run (one window, ``m`` rows: a path that cannot switch faster than that draws
-  at most one state per ``m`` rows); the path's mean run length (every run one draw). The JSON's
-  ``regime_tau_leave_one_suite_out`` chooses among no regimes (``path_only``), ``h / 2``
-  (``current``), one window and ``2 h`` for each suite by the mean covering on the other four, and
-  gives the chosen one's covering on the suite left out;
+* ``regimes_tau_2h``, ``regimes_tau_min_run``, ``regimes_tau_runs``: ``current`` with another ``τ``
+  than its ``h / 2``: ``2 h`` (the rows whose windows share samples); one window (``m`` rows); the
+  window states' mean run length (every run one draw). The JSON's ``regime_tau_leave_one_suite_out``
+  chooses among ``h / 2`` (``current``) and these three for each suite by the mean covering on the
+  other suites, and gives the chosen one's covering on the suite left out;
 * ``mdl_state_count_pca90``: ``mdl_state_count`` on the features' principal components that explain
   90 % of their variance (on all 68-92 features, the ``K F`` parameters of the means cost more than
   the states explain, so BIC keeps one state);
@@ -161,6 +170,7 @@ from scipy.stats import chi2
 import segpromp as sp
 from _common import emit, emit_table
 from segmentation import SUITES, load_suite
+import state_path
 from segpromp.segmentation import boundaries
 from segpromp.segmentation.deep import _eigengap_scores, cluster_states
 from segpromp.segmentation.features import standardised_block
@@ -172,23 +182,22 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "fundamental_window", "epochs_60", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
+            "fundamental_window", "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
 class _Recording(sp.DeepSegmenter):
-    """DeepSegmenter that keeps its boundary stage's input."""
+    """DeepSegmenter that keeps the rows its clustering reads (``state_features_``)."""
 
-    def _boundaries(self, states, sizes, p):  # type: ignore[no-untyped-def]
-        self.stage4_ = [f for f, _ in states], [lab for _, lab in states]
-        return super()._boundaries(states, sizes, p)
+    def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
+        self.state_features_ = super()._state_features(scaled, hidden)
+        return self.state_features_
 
 
 def _fit(args: tuple[np.ndarray, dict[str, Any]]) -> dict[str, Any]:
     x, settings = args
     seg = _Recording(**{"random_state": 0, "verbose": False, **settings}).fit(x)
-    features, labels = seg.stage4_
-    return {"features": features[0], "labels": labels[0], "window": seg.window_, "stride": seg.stride_, "horizon": seg._horizon(),
+    return {"features": seg.state_features_, "labels": seg.window_states_, "window": seg.window_, "stride": seg.stride_, "horizon": seg._horizon(),
             "n_learned": seg.hidden_states_.shape[1],
             "embedding": standardised_block(uniform_filter1d(seg.embedding_, size=seg._horizon(), axis=0, mode="nearest"))}
 
@@ -296,16 +305,27 @@ def _min_run(f: dict[str, Any]) -> int:
     return max(1, math.ceil(f["window"] / f["stride"]))
 
 
-def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, scored_ends: bool = False, regimes: bool = True) -> np.ndarray:
-    """The library's boundary stage over ``labels`` (``regimes=False``: the state path alone;
-    ``scored_ends``: the padded windows at either end scored like the others)."""
-    path = _state_path_of(f, labels, penalty, scored_ends)
-    return boundaries.regime_paths([path], 0.5 * f["horizon"], penalty)[0] if regimes else path
+def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, tau: float | None = None) -> np.ndarray:
+    """The library's boundary stage over ``labels``: the phases of least description length, named by type
+    (``tau``: rows per state draw, the library's ``h / 2`` when None)."""
+    tau = 0.5 * f["horizon"] if tau is None else tau
+    return boundaries.regime_paths([np.asarray(labels, dtype=np.intp)], tau, penalty, _min_run(f))[0]
 
 
-def _state_path_of(f: dict[str, Any], labels: np.ndarray, penalty: float, scored_ends: bool) -> np.ndarray:
-    padded = 0 if scored_ends else math.ceil(f["window"] / (2 * f["stride"]))
-    return boundaries.segment_states([f["features"]], [labels], 2.0 * f["horizon"], penalty, _min_run(f), unscored=padded)[0][0]
+def _padded_rows(f: dict[str, Any]) -> int:
+    """The windows at either end that read padding (the previous stage scored them alike in every state)."""
+    return math.ceil(f["window"] / (2 * f["stride"]))
+
+
+def _previous_path(f: dict[str, Any], labels: np.ndarray, scored_ends: bool = False) -> np.ndarray:
+    """The library's boundary stage before 2026-12-23: the Gaussian state path, then its majority-named regimes."""
+    unscored = 0 if scored_ends else _padded_rows(f)
+    return state_path.previous_stage(f["features"], labels, 2.0 * f["horizon"], 1.0, _min_run(f), unscored, 0.5 * f["horizon"])
+
+
+def _state_path_of(f: dict[str, Any], labels: np.ndarray) -> np.ndarray:
+    """The previous stage's state path alone (before its regimes)."""
+    return state_path.segment_states([f["features"]], [labels], 2.0 * f["horizon"], 1.0, _min_run(f), unscored=_padded_rows(f))[0][0]
 
 
 def _free_means(f: dict[str, Any], alpha: float = 0.01) -> np.ndarray:
@@ -353,6 +373,37 @@ def _occupancy(f: dict[str, Any], tau: float | None = None) -> np.ndarray:
         path[candidates[i] : candidates[j]] = label
         label, j = label + 1, i
     return path
+
+
+def _regime_mixture(f: dict[str, Any], max_iter: int = 20) -> np.ndarray:
+    """One description length for states and regimes together: each regime is a distribution over the
+    states (Krichevsky–Trofimov code, one draw every ``τ_r = h / 2`` rows), each row's state is free
+    (no switch penalty, no shortest run: switching within a regime costs only that regime's entropy),
+    its features a Gaussian of that state (``boundaries.state_costs``, ``τ = 2 h``), and a regime
+    boundary ``log(n / τ_r)``. Minimised alternately from the clustering's labels: the regimes by the
+    exact search of ``boundaries.regime_paths`` over the states, then every row's state given its
+    regime's plug-in distribution, then the states' means; the path named by each regime's most
+    frequent state, as the library names its regimes.
+    """
+    x, z = f["features"], np.asarray(f["labels"], dtype=np.intp)
+    h = float(f["horizon"])
+    tau, tau_r = 2.0 * h, 0.5 * h
+    k = int(z.max()) + 1
+    beta = math.log(max(2.0, z.size / tau_r))
+    states = z.copy()
+    for _ in range(max_iter):
+        starts, stops, cumulative = boundaries._regime_bounds(states, k, tau_r, beta)
+        costs = state_path.state_costs([x], [states], tau)[0]
+        costs = np.pad(costs, ((0, 0), (0, k - costs.shape[1])), constant_values=np.inf)  # states no row holds
+        prior = np.empty_like(costs)
+        for a, b in zip(starts, stops):
+            counts = (cumulative[b] - cumulative[a]) / tau_r
+            prior[a:b] = -np.log((counts + 0.5) / (counts.sum() + k / 2.0)) / tau_r
+        new = np.argmin(costs + prior, axis=1)
+        if np.array_equal(new, states):
+            break
+        states = new
+    return state_path.majority_regimes([states], tau_r)[0]
 
 
 def _knn_edges(x: np.ndarray, k: int, exclusion: int) -> np.ndarray:
@@ -465,7 +516,7 @@ def _gaussian_states(f: dict[str, Any], path: np.ndarray) -> tuple[float, np.nda
     switches = int(np.count_nonzero(path[1:] != path[:-1]))
     data = 0.5 * float(np.sum(np.linalg.solve(factor, residual.T) ** 2)) / tau + n_eff * float(np.sum(np.log(np.diag(factor))))
     nu = np.array([np.count_nonzero(path == k) for k in used]) / tau
-    return data + boundaries.change_point_penalty(n, tau, used.size) * switches, factor, means, nu, n_eff
+    return data + state_path.change_point_penalty(n, tau, used.size) * switches, factor, means, nu, n_eff
 
 
 def _description_length(f: dict[str, Any], path: np.ndarray) -> float:
@@ -674,7 +725,7 @@ def _parallel_analysis_count(f: dict[str, Any], n_surrogates: int = 19) -> int:
 def _state_path(f: dict[str, Any]) -> np.ndarray:
     """The state path alone over the clustering's labels (kept in ``f``: the regime variants start from it)."""
     if "state_path" not in f:
-        f["state_path"] = _path(f, f["labels"], regimes=False)
+        f["state_path"] = _state_path_of(f, f["labels"])
     return f["state_path"]
 
 
@@ -689,7 +740,7 @@ def _feature_period(f: dict[str, Any]) -> np.ndarray:
     smooth = standardised_block(uniform_filter1d(x, size=p, axis=0, mode="nearest"))
     labels = cluster_states(smooth, None, 0)[0]
     m = max(p, _min_run(f))
-    return boundaries.segment_states([smooth], [labels], 2.0 * (h + p), 1.0, m)[0][0]
+    return state_path.segment_states([smooth], [labels], 2.0 * (h + p), 1.0, m)[0][0]
 
 
 def _descriptors_one_window(f: dict[str, Any]) -> dict[str, Any]:
@@ -721,7 +772,7 @@ def _step_or_ramp(f: dict[str, Any], path: np.ndarray) -> np.ndarray:
     n, tau = x.shape[0], 2.0 * f["horizon"]
     _, factor, means, _, _ = _gaussian_states(f, path)
     white = np.linalg.solve(factor, x.T).T
-    beta = boundaries.change_point_penalty(n, tau, len(means))
+    beta = state_path.change_point_penalty(n, tau, len(means))
     edges = [0, *(np.flatnonzero(path[1:] != path[:-1]) + 1).tolist(), n]
 
     def gain(a: int, b: int, c: int) -> float:
@@ -775,7 +826,9 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
     if name == "penalty_x3":
         return _path(f, f["labels"], penalty=3.0)
     if name == "edges_scored":
-        return _path(f, f["labels"], scored_ends=True)
+        return _previous_path(f, f["labels"], scored_ends=True)
+    if name == "previous_stage":
+        return _previous_path(f, f["labels"])
     if name in ("states_4", "states_10"):
         return _state_count_path(f, int(name.split("_")[1]))
     if name == "free_means_chi2":
@@ -800,13 +853,13 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         g.pop("path_by_count", None)
         return min((_state_count_path(g, k) for k in STATE_COUNTS), key=lambda path: _description_length(g, path))
     if name.startswith("regimes_tau_"):
-        path = _state_path(f)
+        z = np.asarray(f["labels"], dtype=np.intp)
         tau = {
             "regimes_tau_2h": 2.0 * f["horizon"],
             "regimes_tau_min_run": float(_min_run(f)),
-            "regimes_tau_runs": path.size / (1 + np.count_nonzero(path[1:] != path[:-1])),
+            "regimes_tau_runs": z.size / (1 + np.count_nonzero(z[1:] != z[:-1])),
         }[name]
-        return boundaries.regime_paths([path], tau)[0]
+        return _path(f, z, tau=tau)
     if name in ("graph_scan", "graph_scan_seeded", "graph_scan_lag_null"):
         return _graph_scan(f, seeded=name != "graph_scan", lag_null=name == "graph_scan_lag_null")
     if name == "feature_period":
@@ -828,6 +881,10 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return _step_or_ramp(f, _current_path(f))
     if name == "states_local_scaling":
         return _path(f, _clustered_with(f, sigma="local"))
+    if name == "majority_named":
+        return state_path.majority_regimes([np.asarray(f["labels"], dtype=np.intp)], 0.5 * f["horizon"])[0]
+    if name == "regime_mixture":
+        return _regime_mixture(f)
     if name == "micro_states_occupancy":
         return _occupancy(dict(f, labels=cluster_states(f["features"], 10, 0)[0]))
     raise ValueError(name)
@@ -897,7 +954,7 @@ def _found(variant: str, fits: list[dict[str, Any]], suite: str, name: str, trut
     return _steps(f, _variant(variant, f, n))
 
 
-REGIME_TAUS = ("path_only", "current", "regimes_tau_min_run", "regimes_tau_2h")
+REGIME_TAUS = ("current", "regimes_tau_min_run", "regimes_tau_2h", "regimes_tau_runs")
 #: the variants that read the truth: bounds, never candidates for a default
 READS_TRUTH = ("localisation_bound", "true_state_count", "best_state_count")
 

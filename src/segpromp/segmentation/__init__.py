@@ -6,7 +6,7 @@
 * :mod:`~segpromp.segmentation.features` — window descriptors shared by the segmenters, and
   the dominant period that sets the deep segmenter's window;
 * :mod:`~segpromp.segmentation.boundaries` — the one criterion that turns states into change
-  points: the state path of minimum description length;
+  points: the window states cut into the phases of minimum description length;
 * :mod:`~segpromp.segmentation.metrics` — covering, F1 and adjusted Rand scores.
 
 ``DeepSegmenter`` is loaded on first use, so ``import segpromp.segmentation`` works

@@ -1,41 +1,37 @@
 """The one criterion that turns per-window states into change points: a minimum description length.
 
-The clustering gives every window a state; what it does not say is which of its state
-switches are real. Here that is decided by one criterion, the same for one recording or
-many. Each state ``k`` is a Gaussian ``N(μ_k, Σ)`` over the window features, with the
-means of the windows the clustering put in it and one shared covariance ``Σ`` (the pooled
-within-state covariance, Ledoit–Wolf shrunk so that it is well conditioned in any
-dimension). A segmentation is a state path ``s_1 .. s_n`` over the windows of each
-recording, every run at least ``m`` windows long, and its description length is
+The clustering (eq. 2) gives every window a state; what it does not say is which of its state
+switches are real. A phase is a *regime*: a stretch of windows whose states are draws from one
+distribution over the states. That distribution may be one state throughout (a hold, a reach),
+or several states that alternate faster than the phase changes (the sub-strokes of a repeated
+gesture, the parts of a periodic pattern seen through a window shorter than the pattern).
+Cutting each recording's state sequence into regimes has the description length
 
-    DL(s) = Σ_t ½ (x_t − μ_{s_t})ᵀ Σ⁻¹ (x_t − μ_{s_t}) / τ  +  β · (number of switches),
+    DL = Σ_regimes KT(n_r / τ)  +  β · (number of regime boundaries),    β = log(n / τ),
 
-the data's code length under the states plus that of the change points (two-part MDL,
-Rissanen 1978). ``τ`` is the number of windows that one independent window is worth:
-overlapping windows share samples, so neighbouring windows are alike (the caller knows how
-many rows read the same samples; the deep segmenter passes ``2 w / s``).
-``β = log(n / τ) + log(K − 1)`` nats is the code length of one change point: where it is
-among the ``n / τ`` independent positions and which of the ``K − 1`` other states follows.
-The path of least description length is found exactly, by dynamic programming over
-(window, state) with the run-length constraint (a semi-Markov Viterbi), in ``O(n K²)``
-time and ``O(n K)`` memory: no ``n x n`` matrix.
+where ``n_r`` are the counts of each state in the regime, ``KT`` is the Krichevsky–Trofimov code
+length of a sequence with those counts (a universal code for an unknown distribution: it pays
+for learning the distribution as it goes), ``τ`` is the number of windows that one independent
+draw of a state is worth (overlapping windows share samples), and a boundary, at one of the
+state switches, costs its position among the ``n / τ`` independent ones (two-part MDL, Rissanen
+1978). A run of one state is a phase of its own exactly when coding it apart is shorter than
+coding it among its neighbours; no rule about run lengths or state counts decides it. Every
+regime is at least ``m`` windows long. The minimum is found exactly, by dynamic programming over
+the state switches with PELT pruning (Killick et al. 2012): ``O(S² K)`` time at worst for ``S``
+switches, near ``O(S K)`` when phases change along the recording, ``O(n K)`` memory.
 
-A phase can also be a texture: a recurring motion whose window states alternate faster than
-the phase changes (the sub-strokes of one repeated gesture, when the window is shorter than
-the gesture). :func:`regime_paths` applies the same principle one level up: a *regime* is a
-distribution over the states, the path's states within a regime are coded with the
-Krichevsky–Trofimov estimator (a universal code for an unknown distribution: it pays for
-learning the distribution as it goes), every ``τ_r`` rows one independent draw, and a
-regime boundary, at one of the path's switches, costs ``log(n / τ_r)`` nats, its position. A
-run of one state is then a regime of its own exactly when coding it apart is shorter than
-coding it among its neighbours. :func:`segment_states` followed by :func:`regime_paths` is
-the deep segmenter's boundary stage.
+Regimes are then named by *type*, so that a label means the same kind of phase in every
+recording and in every part of one: regimes of one type share one distribution (one KT code for
+their pooled counts), and each regime's type costs ``log T`` nats for ``T`` types. Types start
+one per state (for the regimes of that one state) and one per other regime; the two whose
+pooling lengthens the code least are merged while a merge shortens it, and while there are more
+types than states. Neighbouring regimes that share a most frequent state therefore stay apart
+where their distributions differ, and recurring phases get one name.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from scipy.special import gammaln
@@ -43,173 +39,57 @@ from scipy.special import gammaln
 from .._validation import check_int, check_real
 from ..exceptions import ValidationError
 
-__all__ = ["segment_states", "state_costs", "change_point_penalty", "minimum_description_path", "regime_paths"]
+__all__ = ["regime_paths", "change_point_cost"]
 
 
-def state_costs(features: list[np.ndarray], labels: list[np.ndarray], tau: float) -> list[np.ndarray]:
-    """Per-window code length of every state, in nats.
+def regime_paths(states: list[np.ndarray], tau: float, penalty: float = 1.0, min_length: int = 1) -> list[np.ndarray]:
+    """The phases of least description length over each recording's window states, named by type.
+
+    See the module docstring for the criterion.
 
     Parameters
     ----------
-    features : list of ndarray, each (n_i, F)
-        Window features of each recording, rows in time order.
-    labels : list of ndarray of int, each (n_i,)
-        A state for every window, ``0 .. K-1``; a state without windows gets ``inf``.
+    states : list of ndarray of int, each (n_i,)
+        The state of every window of each recording, ``0 .. K-1``, rows in time order.
     tau : float
-        Windows that one independent window is worth (``>= 1``).
-
-    Returns
-    -------
-    list of ndarray, each (n_i, K)
-        ``½ (x_t − μ_k)ᵀ Σ⁻¹ (x_t − μ_k) / τ`` (the constants common to all states dropped).
-    """
-    from sklearn.covariance import LedoitWolf
-
-    x = np.concatenate(features)
-    lab = np.concatenate(labels).astype(np.intp)
-    n_states = int(lab.max()) + 1
-    used = np.bincount(lab, minlength=n_states) > 0
-    means = np.stack([x[lab == k].mean(axis=0) if used[k] else np.zeros(x.shape[1]) for k in range(n_states)])
-    cov = LedoitWolf(assume_centered=True).fit(x - means[lab]).covariance_
-    ridge = 1e-12 * max(float(np.trace(cov)) / cov.shape[0], np.finfo(float).tiny)
-    factor = np.linalg.cholesky(cov + ridge * np.eye(cov.shape[0]))
-    # L⁻¹ (x − μ): Mahalanobis distances become Euclidean ones
-    white_x, white_means = np.linalg.solve(factor, x.T).T, np.linalg.solve(factor, means.T).T
-    sq = (white_x**2).sum(axis=1)[:, None] - 2.0 * white_x @ white_means.T + (white_means**2).sum(axis=1)[None, :]
-    costs = np.where(used[None, :], 0.5 * np.maximum(sq, 0.0) / tau, np.inf)
-    return np.split(costs, np.cumsum([len(f) for f in features])[:-1])
-
-
-def change_point_penalty(n_windows: int, tau: float, n_states: int) -> float:
-    """``β = log(n / τ) + log(K − 1)``: the code length of a change point, in nats."""
-    n_eff = max(2.0, n_windows / max(tau, 1.0))
-    return math.log(n_eff) + math.log(max(1, n_states - 1))
-
-
-def minimum_description_path(costs: Any, penalty: float, min_length: int) -> np.ndarray:
-    """The state path of least total cost plus ``penalty`` per switch, every run ``>= min_length``.
-
-    Parameters
-    ----------
-    costs : array-like of shape (n, K)
-        Cost of state ``k`` at window ``t`` (``inf`` where a state is not allowed).
+        Windows that one independent draw of a state is worth (``> 0``).
     penalty : float
-        Cost of one switch, ``>= 0``.
+        Multiplies the code length of a regime boundary, ``β = log(n / τ)`` with ``n`` the
+        windows of all recordings together (0: boundaries cost nothing, the regimes' own code
+        lengths alone decide).
     min_length : int
-        Shortest run, in windows; a sequence shorter than that is one run.
+        Shortest regime, in windows (a recording shorter than that is one regime).
 
     Returns
     -------
-    ndarray of int, shape (n,)
-        The state of every window.
+    list of ndarray of int, each (n_i,)
+        The type of every window's regime, ``0 .. T-1`` with ``T <= K``; a type means the
+        same in every recording.
     """
-    c = np.asarray(costs, dtype=np.float64)
-    if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] < 1:
-        raise ValidationError(f"costs must be a non-empty (n, K) array, got shape {c.shape}")
-    if np.any(np.isnan(c)) or not np.all(np.isfinite(c).any(axis=1)):
-        raise ValidationError("costs must be numbers, with at least one finite state per window")
+    tau = check_real(tau, "tau", minimum=0.0, strict=True)
     penalty = check_real(penalty, "penalty", minimum=0.0)
-    m = check_int(min_length, "min_length", minimum=1)
-    n, k = c.shape
-    c = np.where(np.isfinite(c), c, np.finfo(np.float64).max / (4.0 * n))  # a forbidden state never pays
-    prefix = np.concatenate([np.zeros((1, k)), np.cumsum(c, axis=0)])
-    if n < 2 * m or k == 1:
-        return np.full(n, int(np.argmin(prefix[n])), dtype=np.intp)
-    # best[t, j]: least cost of windows [0, t) whose last run is in state j and at least m long
-    best = np.full((n + 1, k), np.inf)
-    came_from = np.full((n + 1, k), -1, dtype=np.intp)  # -1: the run goes on; else the state before it
-    best[m] = prefix[m]
-    came_from[m] = -2  # the first run starts at 0
-    states = np.arange(k)
-    for t in range(m + 1, n + 1):
-        extend = best[t - 1] + c[t - 1]
-        before = best[t - m]
-        order = np.argsort(before)[:2]
-        # the cheapest other state to switch from, for every state j (k >= 2 here)
-        source = np.where(states == order[0], order[1], order[0])
-        switch = before[source] + penalty + (prefix[t] - prefix[t - m])
-        take = switch < extend
-        best[t] = np.where(take, switch, extend)
-        came_from[t] = np.where(take, source, -1)
-    path = np.empty(n, dtype=np.intp)
-    t, j = n, int(np.argmin(best[n]))
-    while t > 0:
-        src = came_from[t, j]
-        if src == -1:
-            path[t - 1] = j
-            t -= 1
-        else:
-            path[t - m : t] = j
-            t -= m
-            j = int(src) if src >= 0 else j
-    return path
+    min_length = check_int(min_length, "min_length", minimum=1)
+    states = [np.asarray(s) for s in states]
+    if not states or any(s.ndim != 1 or s.size == 0 or not np.issubdtype(s.dtype, np.integer) or s.min() < 0 for s in states):
+        raise ValidationError("states must be non-empty 1-D arrays of integer states 0 .. K-1")
+    states = [s.astype(np.intp) for s in states]
+    n_states = int(max(s.max() for s in states)) + 1
+    beta = change_point_cost(sum(s.size for s in states), tau, penalty)
+    found = [_regime_bounds(s, n_states, tau, beta, min_length) for s in states]
+    counts = np.concatenate([(cumulative[stops] - cumulative[starts]) / tau for starts, stops, cumulative in found])
+    types = iter(_regime_types(counts, n_states))
+    named = []
+    for s, (starts, stops, _) in zip(states, found):
+        out = np.empty(s.size, dtype=np.intp)
+        for start, stop in zip(starts, stops):
+            out[start:stop] = next(types)
+        named.append(out)
+    return named
 
 
-def segment_states(
-    features: list[np.ndarray],
-    labels: list[np.ndarray],
-    tau: float,
-    penalty: float = 1.0,
-    min_length: int = 1,
-    max_iter: int = 20,
-    unscored: int = 0,
-) -> tuple[list[np.ndarray], float]:
-    """The criterion of this module: the state paths of minimum description length.
-
-    The states' means start from the clustering's ``labels`` and are re-estimated from the
-    paths until the paths no longer change (hard EM, as segmental k-means does), at most
-    ``max_iter`` times; every step lowers the description length.
-
-    Parameters
-    ----------
-    features : list of ndarray, each (n_i, F)
-        Window features of each recording, rows in time order.
-    labels : list of ndarray of int, each (n_i,)
-        The clustering's state of every window, ``0 .. K-1``.
-    tau : float
-        Windows that one independent window is worth (``>= 1``).
-    penalty : float
-        Multiplies ``β``.
-    min_length : int
-        Shortest run, in windows.
-    max_iter : int
-        Most re-estimations of the means.
-    unscored : int
-        Rows at either end of each recording (of more than ``2 unscored`` rows) that cost
-        the same in every allowed state, so that their state is the one that continues the
-        path: rows whose windows run past the recording's ends and read padding.
-
-    Returns
-    -------
-    paths : list of ndarray of int, each (n_i,)
-    beta : float
-        The code length of one change point used, ``penalty · β``.
-    """
-    tau = check_real(tau, "tau", minimum=1.0)
-    penalty = check_real(penalty, "penalty", minimum=0.0)
-    unscored = check_int(unscored, "unscored", minimum=0)
-    if len(features) != len(labels) or any(len(f) != len(lab) for f, lab in zip(features, labels)):
-        raise ValidationError("features and labels must have one row per window of each recording")
-    n_states = int(max(np.max(lab) for lab in labels)) + 1
-    beta = penalty * change_point_penalty(sum(len(f) for f in features), tau, n_states)
-    paths = [np.asarray(lab, dtype=np.intp) for lab in labels]
-    for _ in range(max_iter):
-        costs = [_unscored_ends(c, unscored) for c in state_costs(features, paths, tau)]
-        new = [minimum_description_path(c, beta, min_length) for c in costs]
-        if all(np.array_equal(a, b) for a, b in zip(new, paths)):
-            break
-        paths = new
-    return paths, beta
-
-
-def _unscored_ends(costs: np.ndarray, rows: int) -> np.ndarray:
-    """``costs`` with its first and last ``rows`` rows the same (zero) in every allowed state."""
-    if rows == 0 or costs.shape[0] <= 2 * rows:
-        return costs
-    out = costs.copy()
-    for ends in (slice(0, rows), slice(-rows, None)):
-        out[ends] = np.where(np.isfinite(out[ends]), 0.0, np.inf)
-    return out
+def change_point_cost(n_windows: int, tau: float, penalty: float = 1.0) -> float:
+    """``penalty · β``, ``β = log(n / τ)``: the code length of a change point, in nats (its position)."""
+    return penalty * math.log(max(2.0, n_windows / tau))
 
 
 def _kt_code_length(counts: np.ndarray) -> np.ndarray:
@@ -218,64 +98,37 @@ def _kt_code_length(counts: np.ndarray) -> np.ndarray:
     return gammaln(counts.sum(-1) + k / 2) - gammaln(k / 2) - (gammaln(counts + 0.5) - gammaln(0.5)).sum(-1)
 
 
-def regime_paths(paths: list[np.ndarray], tau: float, penalty: float = 1.0) -> list[np.ndarray]:
-    """Group each state path's runs into regimes of least description length (see the module docstring).
-
-    For each path the regime boundaries are chosen exactly, by dynamic programming over its
-    ``S`` state switches with PELT pruning (``O(S² K)`` time at worst, near ``O(S K)`` when
-    regimes change along the path; ``O(n K)`` memory), to minimise
-
-        Σ_regimes KT(state counts of the regime / τ)  +  penalty · log(n / τ) · (number of regimes − 1)
-
-    with ``n`` the rows of all paths together. Every regime is named after its most frequent
-    state (the lowest such state on a tie), so a label still means the same state in every
-    recording; neighbouring regimes that share that state become one phase.
-
-    Parameters
-    ----------
-    paths : list of ndarray of int, each (n_i,)
-        State paths, e.g. :func:`segment_states`' output.
-    tau : float
-        Rows that one independent draw of a state is worth (``> 0``).
-    penalty : float
-        Multiplies the code length of a regime boundary.
-
-    Returns
-    -------
-    list of ndarray of int, each (n_i,)
-        The state that names each row's regime.
-    """
-    tau = check_real(tau, "tau", minimum=0.0, strict=True)
-    penalty = check_real(penalty, "penalty", minimum=0.0)
-    paths = [np.asarray(path, dtype=np.intp) for path in paths]
-    if any(path.ndim != 1 or path.size == 0 or path.min() < 0 for path in paths):
-        raise ValidationError("paths must be non-empty 1-D arrays of states 0 .. K-1")
-    n_states = int(max(path.max() for path in paths)) + 1
-    beta = penalty * math.log(max(2.0, sum(path.size for path in paths) / tau))
-    return [_regimes(path, n_states, tau, beta) for path in paths]
-
-
-def _regime_bounds(path: np.ndarray, n_states: int, tau: float, beta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The regimes of least code length, as ``(starts, stops)``; also the path's cumulative state counts."""
-    n = path.size
+def _regime_bounds(
+    states: np.ndarray, n_states: int, tau: float, beta: float, min_length: int = 1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The regimes of least code length, as ``(starts, stops)``; also the cumulative state counts ``(n + 1, K)``."""
+    n = states.size
+    m = min(min_length, n)
     cumulative = np.zeros((n + 1, n_states))
-    cumulative[np.arange(1, n + 1), path] = 1.0
+    cumulative[np.arange(1, n + 1), states] = 1.0
     cumulative = np.cumsum(cumulative, axis=0)
-    bounds = np.concatenate([[0], np.flatnonzero(path[1:] != path[:-1]) + 1, [n]])  # regimes start at a switch
+    bounds = np.concatenate([[0], np.flatnonzero(states[1:] != states[:-1]) + 1, [n]])  # regimes start at a switch
     # best[j]: least code length of rows [0, bounds[j]) cut into regimes; first[j]: where its last regime starts
-    best = np.empty(bounds.size)
+    best = np.full(bounds.size, np.inf)
     best[0] = -beta  # the first regime has no boundary to pay for
     first = np.zeros(bounds.size, dtype=np.intp)
     # KT(x + y) >= KT(x) + KT(y) - regret, the regret of the KT code being largest for counts all of
     # one state: a regime start that is already `regret` worse than the best can never be best later
-    # (PELT pruning, Killick et al. 2012), so the search stays exact and near-linear in the switches
+    # (PELT pruning), so the search stays exact and near-linear in the switches. A start closer than
+    # m rows is not yet allowed, and not pruned.
     regret = float(_kt_code_length(np.eye(1, n_states)[0] * (n / tau)))
     candidates = np.zeros(1, dtype=np.intp)
     for j in range(1, bounds.size):
-        fitted = best[candidates] + _kt_code_length((cumulative[bounds[j]] - cumulative[bounds[candidates]]) / tau)
+        allowed = bounds[j] - bounds[candidates] >= m
+        if not np.any(allowed):
+            continue
+        fitted = np.full(candidates.size, np.inf)
+        fitted[allowed] = best[candidates[allowed]] + _kt_code_length(
+            (cumulative[bounds[j]] - cumulative[bounds[candidates[allowed]]]) / tau
+        )
         i = int(np.argmin(fitted))
         first[j], best[j] = candidates[i], fitted[i] + beta
-        candidates = np.append(candidates[fitted - regret <= best[j]], j)
+        candidates = np.append(candidates[~allowed | (fitted - regret <= best[j])], j)
     stops, j = [], bounds.size - 1
     while j > 0:
         stops.append(j)
@@ -284,9 +137,40 @@ def _regime_bounds(path: np.ndarray, n_states: int, tau: float, beta: float) -> 
     return np.concatenate([[0], bounds[stops[:-1]]]), bounds[stops], cumulative
 
 
-def _regimes(path: np.ndarray, n_states: int, tau: float, beta: float) -> np.ndarray:
-    starts, stops, cumulative = _regime_bounds(path, n_states, tau, beta)
-    named = np.empty(path.size, dtype=np.intp)
-    for start, stop in zip(starts, stops):
-        named[start:stop] = int(np.argmax(cumulative[stop] - cumulative[start]))
-    return named
+def _regime_types(counts: np.ndarray, max_types: int) -> np.ndarray:
+    """A type for every regime (rows of ``counts``, its state counts over ``τ``), ``0 .. T-1`` with ``T <= max_types``.
+
+    The code length of the types is ``Σ_types KT(pooled counts) + R log T`` for ``R`` regimes.
+    Regimes of one state start as that state's type (their distributions are the same); every
+    other regime starts as a type of its own. The two types whose pooling lengthens the code
+    least are then merged while that shortens it, or while ``T > max_types``.
+    """
+    n_regimes = counts.shape[0]
+    occupied = counts > 0
+    pure = occupied.sum(axis=1) == 1
+    # initial type of every regime: its state when it has one, else a type of its own after the states'
+    start = np.where(pure, np.argmax(occupied, axis=1), counts.shape[1] + np.cumsum(~pure) - 1)
+    used, owner = np.unique(start, return_inverse=True)
+    pooled = np.zeros((used.size, counts.shape[1]))
+    np.add.at(pooled, owner, counts)
+    alive = np.ones(used.size, dtype=bool)
+    own = _kt_code_length(pooled)
+    # extra code length of pooling two types (negative where they are alike), every pair
+    cost = _kt_code_length(pooled[:, None, :] + pooled[None, :, :]) - own[:, None] - own[None, :]
+    np.fill_diagonal(cost, np.inf)
+    n_types = used.size
+    while n_types > 1:
+        a, b = np.unravel_index(int(np.argmin(cost)), cost.shape)
+        if n_types <= max_types and cost[a, b] + n_regimes * (math.log(n_types - 1) - math.log(n_types)) >= 0.0:
+            break
+        pooled[a] += pooled[b]
+        alive[b] = False
+        owner[owner == b] = a
+        own[a] = _kt_code_length(pooled[a])
+        row = _kt_code_length(pooled[a][None, :] + pooled) - own[a] - own
+        row[~alive] = np.inf
+        row[a] = np.inf
+        cost[a, :] = cost[:, a] = row
+        cost[b, :] = cost[:, b] = np.inf
+        n_types -= 1
+    return np.unique(owner, return_inverse=True)[1]

@@ -17,12 +17,13 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``. All recordings are clustered
    together, so a state means the same in each.
 4. **Boundaries** (:mod:`segpromp.segmentation.boundaries`). One criterion decides which
-   state switches are change points: the state path of minimum description length, with
-   every phase at least ``min_duration`` long (default one window). Each state is a Gaussian
-   over the clustered features; a change point costs ``β = log(n / τ) + log(K − 1)`` nats;
-   the windows at either end that read padding cost the same in every state.
-   The same criterion one level up groups the path's runs into regimes (a texture of
-   alternating states is one phase, named after its most frequent state).
+   state switches are change points: the cut of each recording's window states into phases
+   of minimum description length. A phase is a distribution over the states, one state
+   throughout or several that alternate faster than the phase changes (a texture), coded
+   with the Krichevsky–Trofimov estimator at one draw per half window; a change point costs
+   its position, ``log(n / τ)`` nats; every phase is at least ``min_duration`` long (default
+   one window). Phases are named by type, a distribution shared by the phases that recur,
+   so a label means the same in every recording.
 
 Every length comes from the signal (its period), none from the recording's length. Memory is
 ``O(T·k)``: no ``T x T`` matrix is built anywhere.
@@ -39,7 +40,7 @@ import numpy as np
 from ..._validation import check_int, check_random_state, check_real
 from ...exceptions import ValidationError
 from ..base import BaseSegmenter
-from ..boundaries import regime_paths, segment_states
+from ..boundaries import change_point_cost, regime_paths
 from ..features import MIN_WINDOW, Windows, dominant_period, local_descriptors, standardised_block
 from . import networks
 from .networks import Training, manifold_penalty, torch_module
@@ -98,9 +99,9 @@ class DeepSegmenter(BaseSegmenter):
     min_duration : int, optional
         Shortest phase in steps; one window when None.
     penalty : float
-        Multiplies the code length ``β`` of a change point: 1 is the minimum description
-        length; above 1 fewer change points, below 1 more (0 keeps every state switch
-        that lasts ``min_duration``).
+        Multiplies the code length ``β = log(n / τ)`` of a change point: 1 is the minimum
+        description length; above 1 fewer change points, below 1 more (0: change points
+        cost nothing, and a phase ends wherever coding its states apart is shorter).
     latent_dim : int
         Size of the autoencoder's embedding ``f(x)``.
     hidden_dim : int
@@ -133,14 +134,15 @@ class DeepSegmenter(BaseSegmenter):
     penalty_ : float
         The code length of one change point used, in nats (``penalty`` times ``β``).
     autocorrelation_time_ : float
-        ``τ``, the windows that one independent window is worth.
+        ``τ``, the windows that one independent draw of a state is worth (half a window).
     embedding_ : ndarray or list of ndarray
         ``(n_windows, latent_dim)`` autoencoder embeddings, one row per window centre
         (every ``stride_`` steps), per recording.
     hidden_states_ : ndarray or list of ndarray
         ``(n_windows, 2·hidden_dim)`` GRU states ``[h→_t, h←_t]`` at the same centres.
     window_states_ : ndarray or list of ndarray
-        The clustering's state of every window, before the boundary criterion.
+        The clustering's state of every window, before the boundary criterion (its
+        labels are states; ``labels_`` are phase types).
     spectral_info_ : dict
         What the spectral clustering returned besides the labels (eigenvalues, ...).
     loss_history_ : dict
@@ -260,8 +262,15 @@ class DeepSegmenter(BaseSegmenter):
 
     def _states(
         self, scaled: list[np.ndarray], hidden: list[np.ndarray], p: dict[str, Any], rng: np.random.RandomState
-    ) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Stage 3: eq. (2) clustering of hidden states + raw descriptors; ``(features, states)`` per recording."""
+    ) -> list[np.ndarray]:
+        """Stage 3: eq. (2) clustering of hidden states + raw descriptors; the state of every window, per recording."""
+        labels, info = cluster_states(self._state_features(scaled, hidden), p["n_states"], int(rng.randint(0, 2**31 - 1)))
+        self.spectral_info_ = info
+        self.window_states_ = np.split(labels, np.cumsum([h.shape[0] for h in hidden])[:-1])
+        return self.window_states_
+
+    def _state_features(self, scaled: list[np.ndarray], hidden: list[np.ndarray]) -> np.ndarray:
+        """The rows eq. (2) clusters, one per window of every recording: the GRU states joined with raw descriptors."""
         from scipy.ndimage import uniform_filter1d
 
         # averaged over one window: removes the within-period oscillation of the states
@@ -269,28 +278,17 @@ class DeepSegmenter(BaseSegmenter):
         w0 = max(2, self.stride_)
         raw = local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
         raw = standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))
-        joint = np.concatenate([learned, raw], axis=1)
-        labels, info = cluster_states(joint, p["n_states"], int(rng.randint(0, 2**31 - 1)))
-        self.spectral_info_ = info
-        splits = np.cumsum([h.shape[0] for h in hidden])[:-1]
-        self.window_states_ = np.split(labels, splits)
-        return list(zip(np.split(joint, splits), self.window_states_))
+        return np.concatenate([learned, raw], axis=1)
 
-    def _boundaries(self, states: list[tuple[np.ndarray, np.ndarray]], sizes: list[int], p: dict[str, Any]) -> list[np.ndarray]:
-        """Stage 4: the minimum-description-length state path of each recording, its runs grouped into regimes, per step."""
-        # a feature row reads 2 w steps (its window, and the averaging over one window): rows
-        # closer than that share samples, and 2 w / s rows are worth one independent row
-        self.autocorrelation_time_ = float(2 * self._horizon())
-        min_windows = max(1, math.ceil(self.min_duration_ / self.stride_))
-        # the windows centred within half a window of either end read padding: they do not vote
-        padded = math.ceil(self.window_ / (2 * self.stride_))
-        paths, self.penalty_ = segment_states(
-            [f for f, _ in states], [lab for _, lab in states], self.autocorrelation_time_, p["penalty"], min_windows, unscored=padded
-        )
+    def _boundaries(self, states: list[np.ndarray], sizes: list[int], p: dict[str, Any]) -> list[np.ndarray]:
+        """Stage 4: each recording's window states cut into the phases of minimum description length, per step."""
         # one state draw per half window: chosen over one draw per shortest run and per 2 w / s
         # rows by leave-one-suite-out (benchmarks/segmentation_boundaries.py), h / 2 on every fold
-        paths = regime_paths(paths, 0.5 * self._horizon(), p["penalty"])
-        # each step takes the state of its nearest window centre
+        self.autocorrelation_time_ = 0.5 * self._horizon()
+        self.penalty_ = change_point_cost(sum(lab.size for lab in states), self.autocorrelation_time_, p["penalty"])
+        min_windows = max(1, math.ceil(self.min_duration_ / self.stride_))
+        paths = regime_paths(states, self.autocorrelation_time_, p["penalty"], min_windows)
+        # each step takes the phase of its nearest window centre
         return [path[np.minimum((np.arange(n) + self.stride_ // 2) // self.stride_, path.size - 1)] for path, n in zip(paths, sizes)]
 
 
