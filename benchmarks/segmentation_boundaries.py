@@ -106,6 +106,11 @@ is kept, and each variant below replaces only what turns them into change points
 * ``descriptors_one_window``: the raw descriptors' level, slope and spread over one whole window
   (the dominant period: they no longer follow the oscillation's phase) instead of ``2 s`` steps,
   clustered again as the library clusters, then the current path;
+* ``descriptors_fundamental``: the stage-3 rows with a third block, the raw descriptors (amplitude
+  median, level, slope, spread) over the recording's fundamental period (``_fundamental_window``),
+  so that the states see the strongest oscillation and the pattern that repeats; clustered again as
+  the library clusters, then the current path (the current path itself where there is no longer
+  fundamental than the window);
 * ``no_temporal_edges``: the library's clustering on the kNN graph alone, without the edges
   between consecutive windows (whose chain biases the eigengap towards two states), then the current path;
 * ``step_or_ramp_merge``: the current path, then neighbouring runs joined while one straight
@@ -181,7 +186,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
             "fundamental_window", "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
@@ -758,6 +763,23 @@ def _descriptors_one_window(f: dict[str, Any]) -> dict[str, Any]:
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
+def _descriptors_fundamental(f: dict[str, Any]) -> dict[str, Any]:
+    """The stage-3 rows with a third block: the raw descriptors over the recording's fundamental period
+    (``_fundamental_window``), so that the states see both time scales; clustered again as the library clusters."""
+    from segpromp.segmentation.deep import _z_scored
+    from segpromp.segmentation.features import local_descriptors
+
+    x = np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)
+    fundamental = _fundamental_window(x)
+    if fundamental is None or fundamental <= f["window"]:
+        return f
+    w0 = max(2, f["stride"])
+    slow = local_descriptors(_z_scored([x]), w0, median_sizes=(fundamental,), scales=(fundamental,))[0][:: f["stride"]]
+    rows = min(len(slow), len(f["features"]))
+    features = np.concatenate([f["features"][:rows], standardised_block(slow[:rows])], axis=1)
+    return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
+
+
 def _step_or_ramp(f: dict[str, Any], path: np.ndarray) -> np.ndarray:
     """``path`` with two neighbouring runs joined while one straight line in time codes their features
     no worse than the two runs' means plus the change point.
@@ -872,6 +894,9 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return _state_count_path(f, min(STATE_COUNTS, key=lambda k: (-_recurring_states(_state_count_path(f, k)), k)))
     if name == "view_agreement":
         return _state_count_path(f, _view_agreement_count(f, n))
+    if name == "descriptors_fundamental":
+        g = _descriptors_fundamental(f)
+        return _path(g, g["labels"]) if g is not f else _current_path(f)
     if name == "descriptors_one_window":
         g = _descriptors_one_window(f)
         return _path(g, g["labels"])
