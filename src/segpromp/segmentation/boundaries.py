@@ -15,8 +15,8 @@ for learning the distribution as it goes), ``τ`` is the number of windows that 
 draw of a state is worth (overlapping windows share samples), and a boundary, at one of the
 state switches, costs its position among the ``n / τ`` independent ones (two-part MDL, Rissanen
 1978). A run of one state is a phase of its own exactly when coding it apart is shorter than
-coding it among its neighbours; no rule about run lengths or state counts decides it. Every
-regime is at least ``m`` windows long. The minimum is found exactly, by dynamic programming over
+coding it among its neighbours; the only other constraint is a shortest phase of ``m`` windows
+(the caller's minimum duration). The minimum is found exactly, by dynamic programming over
 the state switches with PELT pruning (Killick et al. 2012): ``O(S² K)`` time at worst for ``S``
 switches, near ``O(S K)`` when phases change along the recording, ``O(n K)`` memory.
 
