@@ -317,20 +317,16 @@ def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, tau: floa
     return boundaries.regime_paths([np.asarray(labels, dtype=np.intp)], tau, penalty, _min_run(f))[0]
 
 
-def _padded_rows(f: dict[str, Any]) -> int:
-    """The windows at either end that read padding (the previous stage scored them alike in every state)."""
-    return math.ceil(f["window"] / (2 * f["stride"]))
+def _state_path_of(f: dict[str, Any], labels: np.ndarray, scored_ends: bool = False) -> np.ndarray:
+    """The previous stage's state path alone, before its regimes (``scored_ends``: the windows at either
+    end that read padding scored like the others, instead of alike in every state)."""
+    unscored = 0 if scored_ends else math.ceil(f["window"] / (2 * f["stride"]))
+    return state_path.segment_states([f["features"]], [labels], 2.0 * f["horizon"], 1.0, _min_run(f), unscored=unscored)[0][0]
 
 
 def _previous_path(f: dict[str, Any], labels: np.ndarray, scored_ends: bool = False) -> np.ndarray:
     """The library's boundary stage before 2026-12-23: the Gaussian state path, then its majority-named regimes."""
-    unscored = 0 if scored_ends else _padded_rows(f)
-    return state_path.previous_stage(f["features"], labels, 2.0 * f["horizon"], 1.0, _min_run(f), unscored, 0.5 * f["horizon"])
-
-
-def _state_path_of(f: dict[str, Any], labels: np.ndarray) -> np.ndarray:
-    """The previous stage's state path alone (before its regimes)."""
-    return state_path.segment_states([f["features"]], [labels], 2.0 * f["horizon"], 1.0, _min_run(f), unscored=_padded_rows(f))[0][0]
+    return state_path.majority_regimes([_state_path_of(f, labels, scored_ends)], 0.5 * f["horizon"])[0]
 
 
 def _free_means(f: dict[str, Any], alpha: float = 0.01) -> np.ndarray:
@@ -384,17 +380,16 @@ def _regime_mixture(f: dict[str, Any], max_iter: int = 20) -> np.ndarray:
     """One description length for states and regimes together: each regime is a distribution over the
     states (Krichevsky–Trofimov code, one draw every ``τ_r = h / 2`` rows), each row's state is free
     (no switch penalty, no shortest run: switching within a regime costs only that regime's entropy),
-    its features a Gaussian of that state (``boundaries.state_costs``, ``τ = 2 h``), and a regime
+    its features a Gaussian of that state (``state_path.state_costs``, ``τ = 2 h``), and a regime
     boundary ``log(n / τ_r)``. Minimised alternately from the clustering's labels: the regimes by the
-    exact search of ``boundaries.regime_paths`` over the states, then every row's state given its
-    regime's plug-in distribution, then the states' means; the path named by each regime's most
-    frequent state, as the library names its regimes.
+    library's exact search over the states, then every row's state given its regime's plug-in
+    distribution, then the states' means; the path named by each regime's most frequent state.
     """
     x, z = f["features"], np.asarray(f["labels"], dtype=np.intp)
     h = float(f["horizon"])
     tau, tau_r = 2.0 * h, 0.5 * h
     k = int(z.max()) + 1
-    beta = math.log(max(2.0, z.size / tau_r))
+    beta = boundaries.change_point_cost(z.size, tau_r)
     states = z.copy()
     for _ in range(max_iter):
         starts, stops, cumulative = boundaries._regime_bounds(states, k, tau_r, beta)

@@ -191,11 +191,11 @@ def majority_regimes(paths: list[np.ndarray], tau: float, penalty: float = 1.0) 
     """The regimes of least description length over each path (the library's criterion, without a shortest
     regime), every regime named after its most frequent state (the lowest on a tie), as the library named
     them before 2026-12-23: neighbouring regimes that share that state become one phase."""
-    from segpromp.segmentation.boundaries import _regime_bounds
+    from segpromp.segmentation.boundaries import _regime_bounds, change_point_cost
 
     paths = [np.asarray(path, dtype=np.intp) for path in paths]
     n_states = int(max(path.max() for path in paths)) + 1
-    beta = penalty * math.log(max(2.0, sum(path.size for path in paths) / tau))
+    beta = change_point_cost(sum(path.size for path in paths), tau, penalty)
     named = []
     for path in paths:
         starts, stops, cumulative = _regime_bounds(path, n_states, tau, beta)
@@ -204,9 +204,3 @@ def majority_regimes(paths: list[np.ndarray], tau: float, penalty: float = 1.0) 
             out[start:stop] = int(np.argmax(cumulative[stop] - cumulative[start]))
         named.append(out)
     return named
-
-
-def previous_stage(features: np.ndarray, labels: np.ndarray, tau: float, penalty: float, min_length: int, unscored: int, tau_regimes: float) -> np.ndarray:
-    """The library's boundary stage before 2026-12-23 on one recording: the state path, then its majority-named regimes."""
-    (path,), _ = segment_states([features], [labels], tau, penalty, min_length, unscored=unscored)
-    return majority_regimes([path], tau_regimes, penalty)[0]
