@@ -29,16 +29,28 @@ def test_no_period_in_noise_or_a_smooth_motion() -> None:
     assert dominant_period([np.zeros((500, 2))]) is None
 
 
-@settings(max_examples=40, deadline=None)
-@given(st.integers(300, 3000), st.integers(0, 10_000))
-def test_no_period_in_one_smooth_reach(n: int, seed: int) -> None:
-    # the Fourier transform joins the reach's end to its start with a jump; untapered, that jump's
-    # leakage (and the reach's own low-frequency power) passed for a period at the reach's time scale
-    rng = np.random.default_rng(seed)
-    s = np.linspace(0.0, 1.0, n)[:, None]
-    a, b = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
-    y = a + (b - a) * (10 * s**3 - 15 * s**4 + 6 * s**5) + rng.normal(0, 1e-3, (n, 3))
-    assert dominant_period([y]) is None
+def test_no_period_in_one_smooth_reach_beyond_the_false_alarm_level() -> None:
+    """A minimum-jerk reach with 1 mm of sensor noise has no period; the test may still fire, at its level
+    ``alpha = 0.01``, on the noise, never at the reach's time scale.
+
+    The Fourier transform joins the reach's end to its start with a jump; untapered, that jump's
+    leakage (and the reach's own low-frequency power) passed for a period at the reach's time scale
+    in 9 of 10 draws. Fixed draws, so the check is the same on every run.
+    """
+    from segpromp.segmentation.features import MIN_WINDOW
+
+    found = []
+    for seed in range(300):
+        rng = np.random.default_rng(seed)
+        n = int(rng.integers(300, 3000))
+        s = np.linspace(0.0, 1.0, n)[:, None]
+        a, b = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        y = a + (b - a) * (10 * s**3 - 15 * s**4 + 6 * s**5) + rng.normal(0, 1e-3, (n, 3))
+        period = dominant_period([y])
+        if period is not None:
+            found.append(period)
+    assert len(found) <= 2 * 0.01 * 300  # twice the family-wise level (a binomial mean of 3)
+    assert all(p < MIN_WINDOW for p in found)  # noise near the Nyquist frequency, not the reach
 
 
 def test_the_strokes_of_short_demonstrations_are_not_a_period() -> None:
