@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from segpromp.exceptions import ValidationError
-from segpromp.segmentation.boundaries import _regime_bounds, _regime_types, change_point_cost, regime_paths
+from segpromp.segmentation.boundaries import _kt_code_length, _regime_bounds, _regime_types, change_point_cost, regime_paths
 
 
 def _kt(counts: list[float]) -> float:
@@ -45,6 +45,32 @@ def test_the_regimes_are_the_exact_minimum_of_the_code_length(path: list[int], t
     ]
     brute = min(_regimes_code_length(path_, stops_, k, tau, beta) for stops_ in allowed)
     assert _regimes_code_length(path_, stops.tolist(), k, tau, beta) == pytest.approx(brute, abs=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.3, 4.0), st.floats(0.0, 4.0), st.integers(1, 3), st.booleans())
+def test_the_search_is_exact_for_any_symbols_and_code(seed: int, tau: float, beta: float, m: int, paired: bool) -> None:
+    # rows emitting a distribution over symbols (soft counts), coded by KT or by one KT per pair of
+    # symbols (a code of another alphabet, whose regret bound the caller gives)
+    rng = np.random.default_rng(seed)
+    path = rng.integers(0, 3, size=int(rng.integers(1, 11)))
+    symbols = rng.dirichlet(np.ones(4), size=path.size)
+    code = (lambda c: _kt_code_length(c.reshape(c.shape[:-1] + (2, 2))).sum(-1)) if paired else _kt_code_length
+    regret = 2 * float(_kt_code_length(np.array([path.size / tau, 0.0]))) if paired else None
+    starts, stops, cumulative = _regime_bounds(path, 3, tau, beta, m, symbols, code, regret)
+    assert np.allclose(cumulative[-1], symbols.sum(axis=0))
+
+    def length(stops_: list[int]) -> float:
+        edges = [0, *stops_]
+        return beta * (len(stops_) - 1) + sum(float(code(symbols[a:b].sum(axis=0) / tau)) for a, b in zip(edges[:-1], edges[1:]))
+
+    switches = _bounds(path)
+    allowed = [
+        sorted(cut) + [path.size]
+        for r in range(len(switches) + 1) for cut in itertools.combinations(switches, r)
+        if np.min(np.diff([0, *sorted(cut), path.size])) >= min(m, path.size)
+    ]
+    assert length(stops.tolist()) == pytest.approx(min(length(s) for s in allowed), abs=1e-9)
 
 
 def _unpruned_regime_cost(path: np.ndarray, k: int, tau: float, beta: float, m: int) -> float:

@@ -32,6 +32,7 @@ where their distributions differ, and recurring phases get one name.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 from scipy.special import gammaln
@@ -99,14 +100,26 @@ def _kt_code_length(counts: np.ndarray) -> np.ndarray:
 
 
 def _regime_bounds(
-    states: np.ndarray, n_states: int, tau: float, beta: float, min_length: int = 1
+    states: np.ndarray,
+    n_states: int,
+    tau: float,
+    beta: float,
+    min_length: int = 1,
+    symbols: np.ndarray | None = None,
+    code: Callable[[np.ndarray], np.ndarray] = _kt_code_length,
+    regret: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The regimes of least code length, as ``(starts, stops)``; also the cumulative state counts ``(n + 1, K)``."""
+    """The regimes of least code length, as ``(starts, stops)``; also the cumulative symbol counts ``(n + 1, A)``.
+
+    Each row emits ``symbols[i]``, a distribution over ``A`` symbols (default: its state, one-hot),
+    and a regime costs ``code`` of its symbol counts over ``τ`` (default: their KT code); ``regret``
+    bounds ``code(x) + code(y) − code(x + y)`` over the recording's counts (default: the KT code's).
+    Regimes start at a state switch.
+    """
     n = states.size
     m = min(min_length, n)
-    cumulative = np.zeros((n + 1, n_states))
-    cumulative[np.arange(1, n + 1), states] = 1.0
-    cumulative = np.cumsum(cumulative, axis=0)
+    symbols = np.eye(n_states)[states] if symbols is None else symbols
+    cumulative = np.concatenate([np.zeros((1, symbols.shape[1])), np.cumsum(symbols, axis=0)])
     bounds = np.concatenate([[0], np.flatnonzero(states[1:] != states[:-1]) + 1, [n]])  # regimes start at a switch
     # best[j]: least code length of rows [0, bounds[j]) cut into regimes; first[j]: where its last regime starts
     best = np.full(bounds.size, np.inf)
@@ -116,16 +129,15 @@ def _regime_bounds(
     # one state: a regime start that is already `regret` worse than the best can never be best later
     # (PELT pruning), so the search stays exact and near-linear in the switches. A start closer than
     # m rows is not yet allowed, and not pruned.
-    regret = float(_kt_code_length(np.eye(1, n_states)[0] * (n / tau)))
+    if regret is None:
+        regret = float(_kt_code_length(np.eye(1, symbols.shape[1])[0] * (n / tau)))
     candidates = np.zeros(1, dtype=np.intp)
     for j in range(1, bounds.size):
         allowed = bounds[j] - bounds[candidates] >= m
         if not np.any(allowed):
             continue
         fitted = np.full(candidates.size, np.inf)
-        fitted[allowed] = best[candidates[allowed]] + _kt_code_length(
-            (cumulative[bounds[j]] - cumulative[bounds[candidates[allowed]]]) / tau
-        )
+        fitted[allowed] = best[candidates[allowed]] + code((cumulative[bounds[j]] - cumulative[bounds[candidates[allowed]]]) / tau)
         i = int(np.argmin(fitted))
         first[j], best[j] = candidates[i], fitted[i] + beta
         candidates = np.append(candidates[~allowed | (fitted - regret <= best[j])], j)
@@ -137,10 +149,11 @@ def _regime_bounds(
     return np.concatenate([[0], bounds[stops[:-1]]]), bounds[stops], cumulative
 
 
-def _regime_types(counts: np.ndarray, max_types: int) -> np.ndarray:
+def _regime_types(counts: np.ndarray, max_types: int, code: Callable[[np.ndarray], np.ndarray] = _kt_code_length) -> np.ndarray:
     """A type for every regime (rows of ``counts``, its state counts over ``τ``), ``0 .. T-1`` with ``T <= max_types``.
 
-    The code length of the types is ``Σ_types KT(pooled counts) + R log T`` for ``R`` regimes.
+    The code length of the types is ``Σ_types KT(pooled counts) + R log T`` for ``R`` regimes
+    (``code`` in place of ``KT`` where given, e.g. over other symbols than the states).
     Regimes of one state start as that state's type (their distributions are the same); every
     other regime starts as a type of its own. The two types whose pooling lengthens the code
     least are then merged while that shortens it, or while ``T > max_types``.
@@ -154,9 +167,9 @@ def _regime_types(counts: np.ndarray, max_types: int) -> np.ndarray:
     pooled = np.zeros((used.size, counts.shape[1]))
     np.add.at(pooled, owner, counts)
     alive = np.ones(used.size, dtype=bool)
-    own = _kt_code_length(pooled)
+    own = code(pooled)
     # extra code length of pooling two types (negative where they are alike), every pair
-    cost = _kt_code_length(pooled[:, None, :] + pooled[None, :, :]) - own[:, None] - own[None, :]
+    cost = code(pooled[:, None, :] + pooled[None, :, :]) - own[:, None] - own[None, :]
     np.fill_diagonal(cost, np.inf)
     n_types = used.size
     while n_types > 1:
@@ -166,8 +179,8 @@ def _regime_types(counts: np.ndarray, max_types: int) -> np.ndarray:
         pooled[a] += pooled[b]
         alive[b] = False
         owner[owner == b] = a
-        own[a] = _kt_code_length(pooled[a])
-        row = _kt_code_length(pooled[a][None, :] + pooled) - own[a] - own
+        own[a] = code(pooled[a])
+        row = code(pooled[a][None, :] + pooled) - own[a] - own
         row[~alive] = np.inf
         row[a] = np.inf
         cost[a, :] = cost[:, a] = row
