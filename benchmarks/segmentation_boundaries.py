@@ -147,6 +147,29 @@ is kept, and each variant below replaces only what turns them into change points
   per suite and recording, the library's number of states next to this best one, and the
   spectrum's ``λ_1 .. λ_3`` that the eigengap read.
 
+* ``soft_counts``: ``current`` with each window counted as its kNN posterior over the states (the
+  share of its ``k`` nearest landmarks of the clustering in each) instead of its one state
+  (``regime_codes.py``);
+* ``markov_regimes``: ``current`` with every phase a first-order Markov chain over the states (one KT
+  code per previous state) instead of independent draws (``regime_codes.py``);
+* ``raw_line_test``, ``raw_likelihood_test``: the current path, then every change point kept only where
+  splitting the raw (z-scored) recording there is significant at ``0.01 / T``, on the stretch of two
+  windows either side: the F-test of one line per channel against two (``spectral.prune_boundaries``),
+  or the likelihood ratio of one line and one noise variance per channel against two (χ² with ``3 D + 1``
+  degrees of freedom);
+* ``fundamental_bartlett_window``: ``fundamental_window`` with the autocorrelation's standard error by
+  Bartlett's formula, ``sqrt((1 + 2 Σ_{j<L} r_j²) / n)`` at the highest lag ``L``, instead of the white
+  noise one (a smooth or drifting recording's autocorrelation is far noisier than white noise's, so
+  the fundamental replaces the period only where its excess is beyond that noise);
+* ``level_free``: DeepSegmenter refitted with no level anywhere (neither the autoencoder's windows'
+  mean level nor the raw descriptors' local level and amplitude): a state is a kind of motion
+  wherever it happens, then the current path.
+
+``--seeds 0 1 2`` fits every recording once per ``random_state`` (each variant reads the fits of
+its own settings at that seed; ``seed_medoid``'s fits fix their own seeds) and reports each
+suite's mean covering over the seeds (the change points found and true summed over them), the
+per-seed figures in the JSON's ``by_seed``; the leave-one-suite-out choice is made on the means.
+
 Prints one JSON document and a Markdown table (covering, found/true change points per suite). The
 JSON's ``leave_one_suite_out`` (and the table's last line) chooses, for each suite left out in turn,
 the variant run with the best mean covering on the other suites, among those that do not read the
@@ -155,7 +178,7 @@ truth, and gives its covering on the suite left out.
 so that a new variant is scored in seconds; ``--variants`` scores only the ones named, ``--suites``
 only on the suites named.
 
-Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--cache DIR] [--variants ...] [--suites ...] [--out FILE.json]``
+Usage: ``python benchmarks/segmentation_boundaries.py [--quick] [--cache DIR] [--seeds 0 1 2] [--variants ...] [--suites ...] [--out FILE.json]``
 """
 
 from __future__ import annotations
@@ -175,6 +198,7 @@ from scipy.stats import chi2
 import segpromp as sp
 from _common import emit, emit_table
 from segmentation import SUITES, load_suite
+import regime_codes
 import state_path
 from segpromp.segmentation import boundaries
 from segpromp.segmentation.deep import _eigengap_scores, cluster_states
@@ -187,7 +211,8 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "descriptors_fundamental", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "fundamental_window", "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
+            "fundamental_window", "fundamental_bartlett_window", "level_free", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
+            "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
 
@@ -199,9 +224,41 @@ class _Recording(sp.DeepSegmenter):
         return self.state_features_
 
 
+class _LevelFreeWindows:
+    """A recording's autoencoder windows without their mean level (the first ``D`` columns)."""
+
+    def __init__(self, windows: Any) -> None:
+        self.windows, self.n_channels = windows, windows.smooth.shape[1]
+
+    def __len__(self) -> int:
+        return len(self.windows)
+
+    def get(self, rows: np.ndarray) -> np.ndarray:
+        return self.windows.get(rows)[:, self.n_channels :]
+
+
+class _LevelFree(_Recording):
+    """``_Recording`` with no level anywhere: the windows without their mean, the raw descriptors
+    without local level and amplitude (slope and spread over ``2 s`` steps only)."""
+
+    def _windows(self, scaled, p):  # type: ignore[no-untyped-def]
+        return [_LevelFreeWindows(w) for w in super()._windows(scaled, p)]
+
+    def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
+        from segpromp.segmentation.features import window_features
+
+        learned = standardised_block(np.concatenate([uniform_filter1d(h, size=self._horizon(), axis=0, mode="nearest") for h in hidden]))
+        d, w0 = scaled[0].shape[1], max(2, self.stride_)
+        raw = standardised_block(np.concatenate([window_features(x, [2 * w0])[:: self.stride_, d:] for x in scaled]))
+        self.state_features_ = np.concatenate([learned, raw], axis=1)
+        return self.state_features_
+
+
 def _fit(args: tuple[np.ndarray, dict[str, Any]]) -> dict[str, Any]:
     x, settings = args
-    seg = _Recording(**{"random_state": 0, "verbose": False, **settings}).fit(x)
+    settings = dict(settings)
+    model = _LevelFree if settings.pop("level_free", False) else _Recording
+    seg = model(**{"verbose": False, **settings}).fit(x)
     return {"features": seg.state_features_, "labels": seg.window_states_, "window": seg.window_, "stride": seg.stride_, "horizon": seg._horizon(),
             "n_learned": seg.hidden_states_.shape[1],
             "embedding": standardised_block(uniform_filter1d(seg.embedding_, size=seg._horizon(), axis=0, mode="nearest"))}
@@ -218,18 +275,22 @@ def _code_version() -> str:
     return digest.hexdigest()[:12]
 
 
-def _cached_fits(items: list[tuple[str, str, np.ndarray, np.ndarray]], cache: Path | None, setting: str) -> list[dict[str, Any]]:
-    """Every recording's fit with the DeepSegmenter arguments of ``FIT_SETTINGS[setting]``, from ``cache``
-    where it has it; new fits are stored there.
+def _cached_fits(items: list[tuple[str, str, np.ndarray, np.ndarray]], cache: Path | None, setting: str, seed: int = 0) -> list[dict[str, Any]]:
+    """Every recording's fit with the DeepSegmenter arguments of ``FIT_SETTINGS[setting]`` at ``random_state=seed``
+    (unless the setting fixes its own), from ``cache`` where it has it; new fits are stored there. A recording
+    whose setting asks for nothing but the defaults (every argument None) shares the default fit.
 
     The cache keeps one folder per version of the segmentation code (:func:`_code_version`).
     """
     cache = None if cache is None else cache / _code_version()
-    paths = [None if cache is None else cache / f"{suite}-{name}-{setting}.npz" for suite, name, _, _ in items]
+    arguments = [{k: v for k, v in FIT_SETTINGS[setting](x).items() if v is not None} for _, _, x, _ in items]
+    tags = [setting if given else "default" for given in arguments]
+    tags = [tag if seed == 0 else f"{tag}-rs{seed}" for tag in tags]
+    paths = [None if cache is None else cache / f"{suite}-{name}-{tag}.npz" for (suite, name, _, _), tag in zip(items, tags)]
     todo = [i for i, path in enumerate(paths) if path is None or not path.exists()]
     fits: dict[int, dict[str, Any]] = {}
     with ProcessPoolExecutor(2) as pool:
-        for i, f in zip(todo, pool.map(_fit, [(items[i][2], FIT_SETTINGS[setting](items[i][2])) for i in todo])):
+        for i, f in zip(todo, pool.map(_fit, [(items[i][2], {"random_state": seed, **arguments[i]}) for i in todo])):
             fits[i] = f
             if paths[i] is not None:
                 paths[i].parent.mkdir(parents=True, exist_ok=True)
@@ -249,13 +310,16 @@ def _suss(x: np.ndarray) -> int:
     return max(8, min(window, x.shape[0] // 2))
 
 
-def _fundamental_window(x: np.ndarray) -> int | None:
+def _fundamental_window(x: np.ndarray, bartlett: bool = False) -> int | None:
     """The library's window with the dominant period replaced by its fundamental: the multiple ``k P``
     (``k = 1 .. 10``, at most a quarter of the recording) of the periodicity test's period ``P`` at
     which the recording repeats, read on its autocorrelation (mean over the z-scored channels, the
     biased estimate): the smallest ``k`` within ``2 / sqrt(n)`` (two white-noise standard errors) of
     the highest. A pattern whose strongest harmonic is its ``k``-th has its spectral peak at ``P``
     but repeats only every ``k P`` steps. None (the library's own choice) without a period.
+    ``bartlett``: the standard error by Bartlett's formula at the highest lag ``L`` instead,
+    ``sqrt((1 + 2 Σ_{j<L} r_j²) / n)``. None also where the fundamental is the period itself (``k = 1``),
+    so that such a recording shares the default fit.
     """
     from segpromp.segmentation.deep import _z_scored
     from segpromp.segmentation.features import MIN_WINDOW, dominant_period
@@ -270,21 +334,28 @@ def _fundamental_window(x: np.ndarray) -> int | None:
     acf = np.fft.irfft(np.abs(spectrum) ** 2, axis=0)[: n // 2 + 1]
     acf = (acf / np.maximum(acf[0], 1e-12)).mean(axis=1)
     multiples = [k for k in range(1, 11) if k * period <= n / 4] or [1]
-    values = np.array([acf[min(int(round(k * period)), n // 2)] for k in multiples])
-    k = multiples[int(np.argmax(values >= values.max() - 2.0 / math.sqrt(n)))]
-    return min(max(MIN_WINDOW, int(round(k * period))), n // 2)
+    lags = [min(int(round(k * period)), n // 2) for k in multiples]
+    values = np.array([acf[lag] for lag in lags])
+    highest = lags[int(np.argmax(values))]
+    error = math.sqrt((1.0 + 2.0 * np.sum(acf[1:highest] ** 2)) / n) if bartlett else 1.0 / math.sqrt(n)
+    k = multiples[int(np.argmax(values >= values.max() - 2.0 * error))]
+    return None if k == 1 else min(max(MIN_WINDOW, int(round(k * period))), n // 2)
 
 
-#: DeepSegmenter arguments (beyond ``random_state=0, verbose=False``) of each cached fit, from the recording
+#: DeepSegmenter arguments (beyond ``random_state`` and ``verbose=False``) of each cached fit, from the
+#: recording (``level_free``: the ``_LevelFree`` model)
 FIT_SETTINGS = {
     "default": lambda x: {},
     "suss": lambda x: {"window": _suss(x)},
     "fundamental": lambda x: {"window": _fundamental_window(x)},
+    "fundamental_bartlett": lambda x: {"window": _fundamental_window(x, bartlett=True)},
+    "level_free": lambda x: {"level_free": True},
     "epochs_60": lambda x: {"epochs": 60},
     **{f"seed{k}": (lambda x, k=k: {"random_state": k}) for k in range(1, 5)},
 }
 #: the fits each refitting variant reads (every other variant reads the default fit)
 REFITS = {"suss_window": ("suss",), "fundamental_window": ("fundamental",), "epochs_60": ("epochs_60",),
+          "fundamental_bartlett_window": ("fundamental_bartlett",), "level_free": ("level_free",),
           "seed_medoid": ("default", "seed1", "seed2", "seed3", "seed4")}
 
 
@@ -826,9 +897,68 @@ def _view_agreement_count(f: dict[str, Any], n: int) -> int:
     return counts[int(np.argmax(agreement))]
 
 
+def _soft_counts(f: dict[str, Any]) -> np.ndarray:
+    """Each window's kNN posterior over the clustering's states: the share of its ``k`` nearest landmarks
+    (the clustering's own landmarks and ``k``) in each state."""
+    from sklearn.neighbors import NearestNeighbors
+
+    from segpromp.segmentation.deep import _LANDMARKS
+
+    x, z = f["features"], np.asarray(f["labels"], dtype=np.intp)
+    n = len(x)
+    landmarks = np.unique(np.round(np.linspace(0, n - 1, _LANDMARKS)).astype(np.intp)) if n > _LANDMARKS else np.arange(n)
+    k = min(max(10, int(np.ceil(2.0 * np.log(landmarks.size)))), landmarks.size - 1)
+    nearest = NearestNeighbors(n_neighbors=k).fit(x[landmarks]).kneighbors(x, return_distance=False)
+    return np.eye(int(z.max()) + 1)[z[landmarks][nearest]].mean(axis=1)
+
+
+def _likelihood_test(x: np.ndarray, change_points: np.ndarray, radius: int, alpha: float = 0.01) -> np.ndarray:
+    """The change points where one line and one noise variance per channel on either side beat one for
+    both, by the likelihood ratio (χ², ``3 D + 1`` degrees of freedom counting the location) at ``alpha / T``,
+    on the stretch of ``2 radius`` steps either side (bounded by the last kept and the next change point)."""
+    from segpromp.segmentation.spectral import _prefix_sums
+
+    n, d = x.shape
+    prefix = _prefix_sums(x)
+
+    def fitted(lo: int, hi: int) -> float:  # -max log-likelihood, up to constants
+        size = hi - lo
+        st, stt, sy, sty, syy = (p[hi] - p[lo] for p in prefix)
+        var_t = float(stt[0] - st[0] ** 2 / size)
+        cov = sty - st * sy / size
+        residual = syy - sy * sy / size - (cov * cov / var_t if var_t > 0.0 else 0.0)
+        return 0.5 * size * float(np.sum(np.log(np.maximum(residual, 1e-12 * size) / size)))
+
+    threshold, kept = chi2.isf(alpha / n, 3 * d + 1), []
+    for i, c in enumerate(int(c) for c in change_points):
+        lo = max(kept[-1] if kept else 0, c - 2 * radius)
+        hi = min(int(change_points[i + 1]) if i + 1 < len(change_points) else n, c + 2 * radius)
+        # kept where a side is too short to test
+        if min(c - lo, hi - c) < 4 or 2.0 * (fitted(lo, hi) - fitted(lo, c) - fitted(c, hi)) > threshold:
+            kept.append(c)
+    return np.asarray(kept, dtype=np.intp)
+
+
+def _raw_tested(f: dict[str, Any], test: str) -> np.ndarray:
+    """The current path's change points kept where the raw recording's split there is significant."""
+    from segpromp.segmentation.deep import _z_scored
+    from segpromp.segmentation.spectral import prune_boundaries
+
+    x = np.asarray(f["recording"], dtype=np.float64)
+    z = _z_scored([x.reshape(len(x), -1)])[0]
+    found = _steps(f, _current_path(f))
+    if test == "lines":
+        return prune_boundaries(z, found, int(f["window"]), 0.01)
+    return _likelihood_test(z, found, int(f["window"]))
+
+
 def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
-    if name in ("current", "suss_window", "fundamental_window", "epochs_60"):
+    if name in ("current", "suss_window", "fundamental_window", "fundamental_bartlett_window", "level_free", "epochs_60"):
         return _current_path(f)
+    if name == "soft_counts":
+        return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "soft", _soft_counts(f))
+    if name == "markov_regimes":
+        return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "markov")
     if name in ("relative_eigengap", "chain_corrected_eigengap", "power_law_eigengap"):
         exponent = {"relative_eigengap": 0.0, "chain_corrected_eigengap": 2.0, "power_law_eigengap": None}[name]
         return _state_count_path(f, _relative_eigengap(f, exponent))
@@ -971,6 +1101,8 @@ def _found(variant: str, fits: list[dict[str, Any]], suite: str, name: str, trut
         return _localisation_bound(f, _steps(f, _current_path(f)), truth)
     if variant == "true_state_count":
         return _steps(f, _state_count_path(f, _true_state_count(suite, name, truth)))
+    if variant in ("raw_line_test", "raw_likelihood_test"):
+        return _raw_tested(f, "lines" if variant == "raw_line_test" else "likelihood")
     return _steps(f, _variant(variant, f, n))
 
 
@@ -999,43 +1131,56 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--cache", type=Path, default=None, help="folder that keeps the fits between runs")
     parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
     parser.add_argument("--suites", nargs="+", choices=SUITES, default=list(SUITES), help="the suites to report (default all)")
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0], help="DeepSegmenter random_state of the fits; each suite's mean over them is reported")
     args = parser.parse_args(argv)
     suites = [s for s in SUITES if s in args.suites]
     items = [(suite, name, x, truth) for suite in suites for name, x, truth in load_suite(suite, args.quick)]
     settings = sorted({setting for variant in args.variants for setting in REFITS.get(variant, ("default",))})
-    print(f"[boundaries bench] fitting DeepSegmenter on {len(items)} recordings ({', '.join(settings)})", file=sys.stderr)
-    fits = {setting: _cached_fits(items, args.cache, setting) for setting in settings}
-    results: dict[str, Any] = {}
-    # the number of states of the library's clustering against the best one, per recording
+    # the number of states of the library's clustering against the best one, per recording (first seed)
     state_counts: dict[str, dict[str, list[int]]] = {}
-    for variant in args.variants:
-        per_suite: dict[str, dict[str, float]] = {}
-        for j, (suite, name, x, truth) in enumerate(items):
-            read = [fits[setting][j] for setting in REFITS.get(variant, ("default",))]
-            for g in read:
-                g["recording"] = x
-            f = read[0]
-            if variant == "best_state_count":
-                candidates = [_steps(f, _state_count_path(f, k)) for k in STATE_COUNTS]
-                coverings = [covering(truth, c, x.shape[0]) for c in candidates]
-                best = int(np.argmax(coverings))
-                found = candidates[best]
-                counts = state_counts.setdefault(suite, {"library": [], "best": [], "lambda_1_to_3": [], "covering_by_count": []})
-                counts["covering_by_count"].append([round(float(c), 4) for c in coverings])
-                counts["library"].append(int(np.max(f["labels"])) + 1)
-                counts["best"].append(STATE_COUNTS[best])
-                counts["lambda_1_to_3"].append([round(float(v), 5) for v in _spectrum(f)[1:4]])
-            else:
-                found = _found(variant, read, suite, name, truth)
-            entry = per_suite.setdefault(suite, {"covering": 0.0, "n": 0, "found": 0, "true": 0})
-            entry["covering"] += covering(truth, found, x.shape[0])
-            entry["n"] += 1
-            entry["found"] += int(found.size)
-            entry["true"] += int(np.size(truth))
-        results[variant] = {s: {"covering": e["covering"] / e["n"], "found": e["found"], "true": e["true"]} for s, e in per_suite.items()}
-        print(f"[boundaries bench] {variant} done", file=sys.stderr)
+    by_seed: dict[str, dict[str, list[dict[str, float]]]] = {variant: {} for variant in args.variants}
+    # every fit first: forking the fitting processes after the variants have started threads can hang them
+    fits_by_seed = {}
+    for seed in args.seeds:
+        print(f"[boundaries bench] fitting DeepSegmenter on {len(items)} recordings ({', '.join(settings)}; random_state={seed})", file=sys.stderr)
+        fits_by_seed[seed] = {setting: _cached_fits(items, args.cache, setting, seed) for setting in settings}
+    for seed, fits in fits_by_seed.items():
+        for variant in args.variants:
+            per_suite: dict[str, dict[str, float]] = {}
+            for j, (suite, name, x, truth) in enumerate(items):
+                read = [fits[setting][j] for setting in REFITS.get(variant, ("default",))]
+                for g in read:
+                    g["recording"] = x
+                f = read[0]
+                if variant == "best_state_count":
+                    candidates = [_steps(f, _state_count_path(f, k)) for k in STATE_COUNTS]
+                    coverings = [covering(truth, c, x.shape[0]) for c in candidates]
+                    best = int(np.argmax(coverings))
+                    found = candidates[best]
+                    if seed == args.seeds[0]:
+                        counts = state_counts.setdefault(suite, {"library": [], "best": [], "lambda_1_to_3": [], "covering_by_count": []})
+                        counts["covering_by_count"].append([round(float(c), 4) for c in coverings])
+                        counts["library"].append(int(np.max(f["labels"])) + 1)
+                        counts["best"].append(STATE_COUNTS[best])
+                        counts["lambda_1_to_3"].append([round(float(v), 5) for v in _spectrum(f)[1:4]])
+                else:
+                    found = _found(variant, read, suite, name, truth)
+                entry = per_suite.setdefault(suite, {"covering": 0.0, "n": 0, "found": 0, "true": 0})
+                entry["covering"] += covering(truth, found, x.shape[0])
+                entry["n"] += 1
+                entry["found"] += int(found.size)
+                entry["true"] += int(np.size(truth))
+            for s, e in per_suite.items():
+                by_seed[variant].setdefault(s, []).append({"covering": e["covering"] / e["n"], "found": e["found"], "true": e["true"]})
+            print(f"[boundaries bench] {variant} done (random_state={seed})", file=sys.stderr)
+    # each suite's mean over the seeds (found / true summed over them)
+    results: dict[str, Any] = {
+        variant: {s: {"covering": float(np.mean([r["covering"] for r in runs])), "found": sum(r["found"] for r in runs), "true": sum(r["true"] for r in runs)}
+                  for s, runs in per_suite.items()}
+        for variant, per_suite in by_seed.items()
+    }
     chosen = _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH))
-    out = emit({"quick": args.quick, "variants": results, "state_counts": state_counts,
+    out = emit({"quick": args.quick, "seeds": args.seeds, "variants": results, "by_seed": by_seed, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),
                 "leave_one_suite_out": chosen,
                 "chain_null_check": _chain_null_check()}, args.out)

@@ -1,0 +1,57 @@
+"""Issue 14 experiments: the library's regime criterion (``segpromp.segmentation.boundaries``) with other codes.
+
+``boundaries.regime_paths`` codes every phase as draws from one distribution over the window
+states (a Krichevsky–Trofimov code of their counts). Here the library's own exact search and
+naming by type (``_regime_bounds``, ``_regime_types``) run over other per-row *symbol distributions*:
+
+* ``soft``: each row's kNN posterior over the states, the share of its ``k`` nearest landmarks
+  of the clustering in each state, so that a window between two states counts half in each;
+* ``markov``: each row's transition from the previous row's state, coded per previous state
+  (one KT code per row of the transition matrix): a phase is a first-order Markov chain over
+  the states rather than independent draws.
+
+Change points stay at the clustering's state switches, every phase at least ``min_length`` rows;
+a regime whose symbols are all one is named as that symbol's type to start with, as in the library.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from segpromp.segmentation import boundaries
+
+Code = Callable[[np.ndarray], np.ndarray]
+
+
+def kt_code(n_states: int, markov: bool) -> Code:
+    """The code length of symbol counts ``(..., A)``: one KT code, or one per previous state (``A = K²``)."""
+    if not markov:
+        return boundaries._kt_code_length
+    return lambda counts: boundaries._kt_code_length(counts.reshape(counts.shape[:-1] + (n_states, n_states))).sum(-1)
+
+
+def symbol_rows(states: np.ndarray, n_states: int, kind: str, soft: np.ndarray | None = None) -> np.ndarray:
+    """``(n, A)`` per-row symbol distributions of ``kind`` (``soft``: the rows' posteriors, given)."""
+    if kind == "soft":
+        return soft
+    if kind == "markov":
+        previous = np.r_[states[0], states[:-1]]
+        return np.eye(n_states * n_states)[previous * n_states + states]
+    raise ValueError(kind)
+
+
+def regime_path(states: np.ndarray, tau: float, min_length: int, kind: str, soft: np.ndarray | None = None, penalty: float = 1.0) -> np.ndarray:
+    """One recording's phases of least description length under the code of ``kind``, named by type."""
+    states = np.asarray(states, dtype=np.intp)
+    n_states = int(states.max()) + 1
+    markov = kind == "markov"
+    code = kt_code(n_states, markov)
+    rows = symbol_rows(states, n_states, kind, soft)
+    beta = boundaries.change_point_cost(states.size, tau, penalty)
+    # KT's regret is largest for counts all of one symbol; a Markov code pays it once per previous state
+    regret = float(boundaries._kt_code_length(np.eye(1, n_states)[0] * (states.size / tau))) * (n_states if markov else 1)
+    starts, stops, cumulative = boundaries._regime_bounds(states, n_states, tau, beta, min_length, rows, code, regret)
+    types = boundaries._regime_types((cumulative[stops] - cumulative[starts]) / tau, n_states, code)
+    return np.repeat(types, stops - starts)
