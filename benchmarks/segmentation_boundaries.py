@@ -903,11 +903,11 @@ def _soft_counts(f: dict[str, Any]) -> np.ndarray:
     from sklearn.neighbors import NearestNeighbors
 
     from segpromp.segmentation.deep import _LANDMARKS
+    from segpromp.segmentation.spectral import _default_neighbours, _landmarks
 
     x, z = f["features"], np.asarray(f["labels"], dtype=np.intp)
-    n = len(x)
-    landmarks = np.unique(np.round(np.linspace(0, n - 1, _LANDMARKS)).astype(np.intp)) if n > _LANDMARKS else np.arange(n)
-    k = min(max(10, int(np.ceil(2.0 * np.log(landmarks.size)))), landmarks.size - 1)
+    landmarks = _landmarks(len(x), _LANDMARKS)
+    k = min(_default_neighbours(landmarks.size), landmarks.size - 1)
     nearest = NearestNeighbors(n_neighbors=k).fit(x[landmarks]).kneighbors(x, return_distance=False)
     return np.eye(int(z.max()) + 1)[z[landmarks][nearest]].mean(axis=1)
 
@@ -916,18 +916,14 @@ def _likelihood_test(x: np.ndarray, change_points: np.ndarray, radius: int, alph
     """The change points where one line and one noise variance per channel on either side beat one for
     both, by the likelihood ratio (χ², ``3 D + 1`` degrees of freedom counting the location) at ``alpha / T``,
     on the stretch of ``2 radius`` steps either side (bounded by the last kept and the next change point)."""
-    from segpromp.segmentation.spectral import _prefix_sums
+    from segpromp.segmentation.spectral import _line_residuals, _prefix_sums
 
     n, d = x.shape
     prefix = _prefix_sums(x)
 
     def fitted(lo: int, hi: int) -> float:  # -max log-likelihood, up to constants
         size = hi - lo
-        st, stt, sy, sty, syy = (p[hi] - p[lo] for p in prefix)
-        var_t = float(stt[0] - st[0] ** 2 / size)
-        cov = sty - st * sy / size
-        residual = syy - sy * sy / size - (cov * cov / var_t if var_t > 0.0 else 0.0)
-        return 0.5 * size * float(np.sum(np.log(np.maximum(residual, 1e-12 * size) / size)))
+        return 0.5 * size * float(np.sum(np.log(np.maximum(_line_residuals(prefix, lo, hi), 1e-12 * size) / size)))
 
     threshold, kept = chi2.isf(alpha / n, 3 * d + 1), []
     for i, c in enumerate(int(c) for c in change_points):

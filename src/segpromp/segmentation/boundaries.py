@@ -78,14 +78,9 @@ def regime_paths(states: list[np.ndarray], tau: float, penalty: float = 1.0, min
     beta = change_point_cost(sum(s.size for s in states), tau, penalty)
     found = [_regime_bounds(s, n_states, tau, beta, min_length) for s in states]
     counts = np.concatenate([(cumulative[stops] - cumulative[starts]) / tau for starts, stops, cumulative in found])
-    types = iter(_regime_types(counts, n_states))
-    named = []
-    for s, (starts, stops, _) in zip(states, found):
-        out = np.empty(s.size, dtype=np.intp)
-        for start, stop in zip(starts, stops):
-            out[start:stop] = next(types)
-        named.append(out)
-    return named
+    lengths = np.concatenate([stops - starts for starts, stops, _ in found])
+    named = np.repeat(_regime_types(counts, n_states), lengths).astype(np.intp)
+    return np.split(named, np.cumsum([s.size for s in states])[:-1])
 
 
 def change_point_cost(n_windows: int, tau: float, penalty: float = 1.0) -> float:

@@ -31,6 +31,18 @@ def _int_seed(rng: np.random.RandomState) -> int:
     return int(rng.randint(np.iinfo(np.int32).max))
 
 
+def _landmarks(n_steps: int, max_landmarks: int) -> np.ndarray:
+    """The steps the graph is built on: all of them, or ``max_landmarks`` evenly spaced in time."""
+    if n_steps > max_landmarks:
+        return np.unique(np.round(np.linspace(0, n_steps - 1, max_landmarks)).astype(np.intp))
+    return np.arange(n_steps)
+
+
+def _default_neighbours(m: int) -> int:
+    """``k = max(10, ceil(2 ln m))`` for ``m`` landmarks: ``O(log m)`` keeps a random geometric graph connected."""
+    return max(10, int(np.ceil(2.0 * np.log(m))))
+
+
 def spectral_state_labels(
     features: Any,
     n_states: int | None = None,
@@ -107,16 +119,13 @@ def spectral_state_labels(
     exclusion = check_int(exclusion, "exclusion", minimum=0)
     rng = check_random_state(random_state)
 
-    if n_steps > max_landmarks:
-        landmarks = np.unique(np.round(np.linspace(0, n_steps - 1, max_landmarks)).astype(np.intp))
-    else:
-        landmarks = np.arange(n_steps)
+    landmarks = _landmarks(n_steps, max_landmarks)
     hl = h[landmarks]
     m = hl.shape[0]
     if n_states is not None:
         n_states = check_int(n_states, "n_states", minimum=1, maximum=m)
     if n_neighbors is None:
-        k = max(10, int(np.ceil(2.0 * np.log(m))))
+        k = _default_neighbours(m)
     else:
         k = check_int(n_neighbors, "n_neighbors", minimum=1)
     k = min(k, m - 1)
@@ -216,17 +225,22 @@ def _prefix_sums(x: np.ndarray) -> list[np.ndarray]:
     return [np.concatenate([np.zeros((1, v.shape[1])), np.cumsum(v, axis=0)]) for v in (t, t * t, x, t * x, x * x)]
 
 
-def _piecewise_linear_sse(prefix: list[np.ndarray], lo: int, hi: int) -> float:
-    """Residual sum of squares of one least-squares line per channel over ``[lo, hi)``."""
+def _line_residuals(prefix: list[np.ndarray], lo: int, hi: int) -> np.ndarray:
+    """Residual sum of squares of one least-squares line per channel over ``[lo, hi)``, per channel."""
     s0 = hi - lo
     if s0 < 2:
-        return 0.0
+        return np.zeros(prefix[2].shape[1])
     st, stt, sy, sty, syy = (p[hi] - p[lo] for p in prefix)
     var_t = float(stt[0] - st[0] * st[0] / s0)
     cov = sty - st * sy / s0
     var_y = syy - sy * sy / s0
     explained = cov * cov / var_t if var_t > 0.0 else 0.0
-    return float(np.sum(np.maximum(var_y - explained, 0.0)))
+    return np.maximum(var_y - explained, 0.0)
+
+
+def _piecewise_linear_sse(prefix: list[np.ndarray], lo: int, hi: int) -> float:
+    """Residual sum of squares of one least-squares line per channel over ``[lo, hi)``, summed over the channels."""
+    return float(np.sum(_line_residuals(prefix, lo, hi)))
 
 
 def refine_boundaries(
