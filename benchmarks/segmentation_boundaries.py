@@ -125,7 +125,8 @@ is kept, and each variant below replaces only what turns them into change points
   chain split falls at a different place in each), then the current path at that ``K``;
 * ``fundamental_window``: DeepSegmenter refitted with the window at the recording's fundamental
   period instead of the periodicity test's (``_fundamental_window``: the multiple of that period
-  at which the autocorrelation repeats; a pattern whose strongest harmonic is not its first has its
+  at which the autocorrelation repeats, :func:`~segpromp.segmentation.features.fundamental_period`
+  read on the whole recording; a pattern whose strongest harmonic is not its first has its
   spectral peak at a fraction of its period, and features over a shorter window follow its phase),
   then the current path;
 * ``epochs_60``: DeepSegmenter refitted with three times the default training (60 epochs),
@@ -157,10 +158,12 @@ is kept, and each variant below replaces only what turns them into change points
   windows either side: the F-test of one line per channel against two (``spectral.prune_boundaries``),
   or the likelihood ratio of one line and one noise variance per channel against two (χ² with ``3 D + 1``
   degrees of freedom);
-* ``fundamental_bartlett_window``: ``fundamental_window`` with the autocorrelation's standard error by
-  Bartlett's formula, ``sqrt((1 + 2 Σ_{j<L} r_j²) / n)`` at the highest lag ``L``, instead of the white
-  noise one (a smooth or drifting recording's autocorrelation is far noisier than white noise's, so
-  the fundamental replaces the period only where its excess is beyond that noise);
+* ``fundamental_line_window``: ``fundamental_window`` only where the fundamental's own spectral line
+  stands out from red noise (``_fundamental_window(line_test=True)``), the default window elsewhere;
+* ``fundamental_stretch8_window``: ``fundamental_window`` with the multiple read on stretches of eight
+  fundamentals, on those where the dominant oscillation is the strongest, and their lower median taken
+  (``fundamental_period``'s default, ``_fundamental_window(stretch=8)``); ``fundamental_stretch4_window`` and
+  ``fundamental_stretch16_window`` with stretches of four and sixteen (how much the length matters);
 * ``level_free``: DeepSegmenter refitted with no level anywhere (neither the autoencoder's windows'
   mean level nor the raw descriptors' local level and amplitude): a state is a kind of motion
   wherever it happens, then the current path.
@@ -211,7 +214,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "descriptors_fundamental", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "fundamental_window", "fundamental_bartlett_window", "level_free", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
+            "fundamental_window", "fundamental_stretch8_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
@@ -310,36 +313,31 @@ def _suss(x: np.ndarray) -> int:
     return max(8, min(window, x.shape[0] // 2))
 
 
-def _fundamental_window(x: np.ndarray, bartlett: bool = False) -> int | None:
-    """The library's window with the dominant period replaced by its fundamental: the multiple ``k P``
-    (``k = 1 .. 10``, at most a quarter of the recording) of the periodicity test's period ``P`` at
-    which the recording repeats, read on its autocorrelation (mean over the z-scored channels, the
-    biased estimate): the smallest ``k`` within ``2 / sqrt(n)`` (two white-noise standard errors) of
-    the highest. A pattern whose strongest harmonic is its ``k``-th has its spectral peak at ``P``
-    but repeats only every ``k P`` steps. None (the library's own choice) without a period.
-    ``bartlett``: the standard error by Bartlett's formula at the highest lag ``L`` instead,
-    ``sqrt((1 + 2 Σ_{j<L} r_j²) / n)``. None also where the fundamental is the period itself (``k = 1``),
-    so that such a recording shares the default fit.
+def _fundamental_window(x: np.ndarray, stretch: int | None = None, line_test: bool = False) -> int | None:
+    """The library's window with the dominant period ``P`` replaced by the period at which the recording
+    repeats, :func:`~segpromp.segmentation.features.fundamental_period` (``stretch``: read on stretches of
+    that many fundamentals, None: on the whole recording); None (the library's own choice) without a
+    period, and where the fundamental is the period itself, so that such a recording shares the default fit.
+    ``line_test``: the fundamental only where its own spectral line stands out from red noise
+    (``features._red_noise_ratio``, level 0.01 over the ten multiples tried): a
+    recording that repeats every ``k P`` has a line there, while a mixture of activities of different
+    periods, whose autocorrelation peaks at a common multiple of them, has none.
     """
+    from scipy.stats import chi2
+
     from segpromp.segmentation.deep import _z_scored
-    from segpromp.segmentation.features import MIN_WINDOW, dominant_period
+    from segpromp.segmentation.features import MIN_WINDOW, _red_noise_ratio, dominant_period, fundamental_period
 
     z = _z_scored([np.asarray(x, dtype=np.float64).reshape(len(x), -1)])[0]
-    period = dominant_period([z])
-    if period is None:
+    fundamental = fundamental_period([z], stretch=stretch)
+    if fundamental is None or fundamental == dominant_period([z]):
         return None
-    n = len(z)
-    centred = z - z.mean(axis=0)
-    spectrum = np.fft.rfft(centred, n=2 * n, axis=0)
-    acf = np.fft.irfft(np.abs(spectrum) ** 2, axis=0)[: n // 2 + 1]
-    acf = (acf / np.maximum(acf[0], 1e-12)).mean(axis=1)
-    multiples = [k for k in range(1, 11) if k * period <= n / 4] or [1]
-    lags = [min(int(round(k * period)), n // 2) for k in multiples]
-    values = np.array([acf[lag] for lag in lags])
-    highest = lags[int(np.argmax(values))]
-    error = math.sqrt((1.0 + 2.0 * np.sum(acf[1:highest] ** 2)) / n) if bartlett else 1.0 / math.sqrt(n)
-    k = multiples[int(np.argmax(values >= values.max() - 2.0 * error))]
-    return None if k == 1 else min(max(MIN_WINDOW, int(round(k * period))), n // 2)
+    if line_test:
+        test = _red_noise_ratio(z)
+        line = int(np.argmin(np.abs(test.freqs - 1.0 / fundamental)))
+        if test.ratio[line] <= chi2.isf(0.01 / 10, test.dof) / test.dof:
+            return None
+    return min(max(MIN_WINDOW, int(round(fundamental))), len(z) // 2)
 
 
 #: DeepSegmenter arguments (beyond ``random_state`` and ``verbose=False``) of each cached fit, from the
@@ -348,14 +346,17 @@ FIT_SETTINGS = {
     "default": lambda x: {},
     "suss": lambda x: {"window": _suss(x)},
     "fundamental": lambda x: {"window": _fundamental_window(x)},
-    "fundamental_bartlett": lambda x: {"window": _fundamental_window(x, bartlett=True)},
+    "fundamental_line": lambda x: {"window": _fundamental_window(x, line_test=True)},
+    **{f"fundamental_stretch{m}": (lambda x, m=m: {"window": _fundamental_window(x, stretch=m)}) for m in (4, 8, 16)},
     "level_free": lambda x: {"level_free": True},
     "epochs_60": lambda x: {"epochs": 60},
     **{f"seed{k}": (lambda x, k=k: {"random_state": k}) for k in range(1, 5)},
 }
 #: the fits each refitting variant reads (every other variant reads the default fit)
 REFITS = {"suss_window": ("suss",), "fundamental_window": ("fundamental",), "epochs_60": ("epochs_60",),
-          "fundamental_bartlett_window": ("fundamental_bartlett",), "level_free": ("level_free",),
+          "fundamental_line_window": ("fundamental_line",),
+          **{f"fundamental_stretch{m}_window": (f"fundamental_stretch{m}",) for m in (4, 8, 16)},
+          "level_free": ("level_free",),
           "seed_medoid": ("default", "seed1", "seed2", "seed3", "seed4")}
 
 
@@ -949,7 +950,7 @@ def _raw_tested(f: dict[str, Any], test: str) -> np.ndarray:
 
 
 def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
-    if name in ("current", "suss_window", "fundamental_window", "fundamental_bartlett_window", "level_free", "epochs_60"):
+    if name in ("current", "suss_window", "fundamental_window", "fundamental_line_window", "fundamental_stretch4_window", "fundamental_stretch8_window", "fundamental_stretch16_window", "level_free", "epochs_60"):
         return _current_path(f)
     if name == "soft_counts":
         return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "soft", _soft_counts(f))

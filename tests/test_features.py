@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from segpromp.exceptions import ValidationError
-from segpromp.segmentation.features import Windows, dominant_period, local_descriptors, standardised_block
+from segpromp.segmentation.features import Windows, dominant_period, fundamental_period, local_descriptors, standardised_block
 
 
 @settings(max_examples=25, deadline=None)
@@ -74,6 +74,56 @@ def test_dominant_period_bad_input() -> None:
         dominant_period([np.zeros((100, 1))], alpha=0.0)
     with pytest.raises(ValidationError, match="recordings"):
         dominant_period([np.array([1.0, np.nan, 2.0])])
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(30, 150), st.integers(2, 4), st.integers(0, 1000))
+def test_fundamental_period_of_a_pattern_whose_strongest_harmonic_is_not_its_first(length: int, harmonic: int, seed: int) -> None:
+    """A weaker first harmonic, half to 0.7 of the strong one's amplitude: over a stretch of eight
+    fundamentals its share of the autocorrelation must clear two standard errors, ``2 / sqrt(8 L)``."""
+    rng = np.random.default_rng(seed)
+    n = 40 * length
+    t = np.arange(n)
+    weak, strong = rng.uniform(0.5, 0.7), rng.uniform(0.9, 1.1)
+    x = weak * np.sin(2 * np.pi * t / length + rng.uniform(0, 6)) + strong * np.sin(2 * np.pi * harmonic * t / length + rng.uniform(0, 6))
+    x = x[:, None] + 0.3 * rng.standard_normal((n, 1))
+    period = dominant_period([x])
+    assert abs(1.0 / period - harmonic / length) <= 2.5 / n  # the spectral peak is the strong harmonic
+    fundamental = fundamental_period([x])
+    assert fundamental == pytest.approx(harmonic * period)  # the multiple at which it repeats
+    assert abs(1.0 / fundamental - 1.0 / length) <= 2.5 / (harmonic * n)
+
+
+def test_fundamental_period_of_a_sine_is_its_period_and_none_without_one() -> None:
+    rng = np.random.default_rng(1)
+    t = np.arange(4000)
+    x = np.sin(2 * np.pi * t / 37)[:, None] + 0.3 * rng.standard_normal((4000, 1))
+    assert fundamental_period([x]) == dominant_period([x])
+    assert fundamental_period([rng.standard_normal((3000, 2))]) is None
+
+
+def test_fundamental_period_of_a_mixture_is_read_where_its_oscillation_dominates() -> None:
+    """Activities of periods 20 and 30 alternate: the whole recording repeats every 60 steps, each
+    activity at its own period; on stretches of eight fundamentals, those where the dominant (20-step)
+    oscillation is the strongest repeat every 20 steps."""
+    rng = np.random.default_rng(0)
+    t = np.arange(2400)
+    x = np.concatenate([np.sin(2 * np.pi * t / (20 if i % 2 == 0 else 30) + rng.uniform(0, 6)) for i in range(10)])
+    x = x[:, None] + 0.2 * rng.standard_normal((x.size, 1))
+    period = dominant_period([x])
+    assert period == pytest.approx(20.0, abs=0.1)
+    assert fundamental_period([x], stretch=None) == pytest.approx(3 * period)
+    assert fundamental_period([x]) == period
+
+
+def test_fundamental_period_bad_input() -> None:
+    x = np.sin(np.arange(1000) / 3.0)[:, None]
+    with pytest.raises(ValidationError, match="stretch"):
+        fundamental_period([x], stretch=0)
+    with pytest.raises(ValidationError, match="most"):
+        fundamental_period([x], most=0)
+    with pytest.raises(ValidationError):
+        fundamental_period([np.full((10, 1), np.nan)])
 
 
 def test_local_descriptors_one_row_per_step_and_amplitude_phase_invariant() -> None:

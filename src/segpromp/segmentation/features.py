@@ -1,7 +1,8 @@
 """Window descriptors shared by the spectral and deep segmenters.
 
 * :func:`dominant_period`: the period of the recordings' strongest oscillation, where a
-  red-noise test finds one; it sets the deep segmenter's window;
+  red-noise test finds one; :func:`fundamental_period`: the multiple of it at which the motion
+  repeats (a pattern whose strongest harmonic is not its first); it sets the deep segmenter's window;
 * :func:`window_features`, :func:`quadrature_amplitude` and :func:`local_descriptors`:
   per-step level, slope, spread and phase-invariant amplitude of every channel;
 * :class:`Windows`: the resampled, phase-invariant windows the autoencoder reads;
@@ -14,7 +15,7 @@ caller derived from it); none is a fraction of the recording's length.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from scipy.ndimage import median_filter, uniform_filter1d
@@ -25,6 +26,7 @@ from .._validation import check_int, check_real, check_trajectory
 __all__ = [
     "MIN_WINDOW",
     "dominant_period",
+    "fundamental_period",
     "window_features",
     "quadrature_amplitude",
     "local_descriptors",
@@ -78,7 +80,110 @@ def dominant_period(recordings: list[np.ndarray], alpha: float = 0.01, smoothing
     return float(np.median(periods)) if periods else None
 
 
+def fundamental_period(recordings: list[np.ndarray], stretch: int | None = 8, most: int = 10, smoothing: int = 2) -> float | None:
+    """Period (in steps) at which the recordings' dominant oscillation repeats: a multiple of :func:`dominant_period`, or None.
+
+    A pattern whose strongest harmonic is its ``k``-th has its spectral peak at a ``k``-th of its
+    period ``k P`` (the octave error of pitch detection): features over a window of ``P`` steps then
+    follow the pattern's phase instead of telling patterns apart. The multiple is read on the
+    autocorrelation (unbiased estimate, averaged over the channels): of ``k = 1 .. most`` with
+    ``k P`` at most a quarter of the stretch read, the smallest ``k`` whose autocorrelation at lag
+    ``k P`` is within two white-noise standard errors (``2 / sqrt(n)``) of the highest.
+
+    A period belongs to a stretch of motion, not to a recording: a mixture of activities of
+    different periods repeats, as a whole, at a common multiple of them, where its autocorrelation
+    may well be highest. Each recording is therefore cut into equal stretches of ``stretch`` times
+    its own ``k P`` steps (at least one); the multiple is chosen again on each stretch whose own
+    dominant period is ``P`` (within the smoothing band's resolution, ``(smoothing + 0.5) / n``
+    cycles per step), i.e. where the oscillation that set ``P`` is the strongest, among ``1 .. k``,
+    and the lower median over those stretches of all recordings is taken (``P`` where there are
+    none). ``stretch=None`` reads each recording whole. The stretches resolve activities longer
+    than about two stretches, and a fundamental whose share of the autocorrelation clears two
+    standard errors over a stretch, ``2 / sqrt(stretch k P)``; a weaker one is read only whole.
+
+    :class:`~segpromp.segmentation.deep.DeepSegmenter`'s window is the dominant period; give it
+    ``window=round(fundamental_period(...))`` for recordings of one repeated pattern (on the 40
+    TSSB series, 0.632 to 0.707 read whole and 0.663 on stretches over ``random_state`` 0-2; on
+    mixtures of activities read whole it lowers covering, synthetic_wide 0.735 to 0.723, where the
+    stretches leave the window as it was: ``benchmarks/segmentation_boundaries.py --seeds 0 1 2
+    --variants current fundamental_window fundamental_stretch8_window``).
+
+    Parameters
+    ----------
+    recordings : list of ndarray, each (T_i, D)
+        Already scaled (e.g. z-scored) recordings.
+    stretch : int or None
+        Length of the stretches, in fundamental periods.
+    most : int
+        Largest multiple of the dominant period tried.
+    smoothing : int
+        :func:`dominant_period`'s smoothing, also on the stretches.
+
+    Returns
+    -------
+    float or None
+        ``k P``; None where :func:`dominant_period` finds no period.
+    """
+    if stretch is not None:
+        stretch = check_int(stretch, "stretch", minimum=1)
+    most = check_int(most, "most", minimum=1)
+    smoothing = check_int(smoothing, "smoothing", minimum=0)
+    recordings = [check_trajectory(r, "recordings") for r in recordings]
+    period = dominant_period(recordings, smoothing=smoothing)
+    if period is None:
+        return None
+    chosen = []
+    for x in recordings:
+        k = _repetition_multiple(x, period, most)
+        if stretch is None or k == 1:
+            chosen.append(k)
+            continue
+        bounds = np.linspace(0, x.shape[0], max(1, int(x.shape[0] // (stretch * k * period))) + 1).astype(np.intp)
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            own = _red_noise_period(x[a:b], 0.01, smoothing)
+            if own is not None and abs(1.0 / own - 1.0 / period) <= (smoothing + 0.5) / (b - a):
+                chosen.append(_repetition_multiple(x[a:b], period, k))
+    return float(sorted(chosen)[(len(chosen) - 1) // 2] * period) if chosen else period
+
+
+def _repetition_multiple(x: np.ndarray, period: float, most: int) -> int:
+    """:func:`fundamental_period`'s ``k`` on one stretch ``(n, D)``, of ``1 .. most``."""
+    n = x.shape[0]
+    centred = x - x.mean(axis=0)
+    spectrum = np.fft.rfft(centred, n=2 * n, axis=0)
+    products = np.fft.irfft(np.abs(spectrum) ** 2, axis=0)[: n // 2 + 1]
+    # unbiased: each lag's sum of products over its own number of pairs
+    acf = (products / (n - np.arange(n // 2 + 1))[:, None] / np.maximum(products[0] / n, 1e-12)).mean(axis=1)
+    multiples = [k for k in range(1, most + 1) if k * period <= n / 4] or [1]
+    values = np.array([acf[min(int(round(k * period)), n // 2)] for k in multiples])
+    return multiples[int(np.argmax(values >= values.max() - 2.0 / math.sqrt(n)))]
+
+
 def _red_noise_period(x: np.ndarray, alpha: float, smoothing: int) -> float | None:
+    test = _red_noise_ratio(x, smoothing)
+    if test is None or not np.any(test.tested):
+        return None
+    threshold = chi2.isf(alpha / np.count_nonzero(test.tested), test.dof) / test.dof
+    ratio = np.where(test.tested, test.ratio, 0.0)
+    best = int(np.argmax(ratio))
+    return 1.0 / test.freqs[best] if ratio[best] > threshold else None
+
+
+class _RedNoiseRatio(NamedTuple):
+    """The smoothed periodogram over the red-noise spectrum, channels averaged (see :func:`dominant_period`).
+
+    Under the null, ``ratio`` follows ``χ²_dof / dof`` at every frequency of ``freqs`` (cycles per
+    step); ``tested`` marks the frequencies clear of the zero frequency and of the taper's main lobe.
+    """
+
+    freqs: np.ndarray
+    ratio: np.ndarray
+    dof: float
+    tested: np.ndarray
+
+
+def _red_noise_ratio(x: np.ndarray, smoothing: int = 2) -> _RedNoiseRatio | None:
+    """:func:`dominant_period`'s statistic for one recording ``(T, D)``; None without a varying channel."""
     n = x.shape[0]
     spread = x.std(axis=0)
     z = (x[:, spread > 0] - x[:, spread > 0].mean(axis=0)) / spread[spread > 0]
@@ -92,18 +197,10 @@ def _red_noise_period(x: np.ndarray, alpha: float, smoothing: int) -> float | No
     power = uniform_filter1d(spectrum, width, axis=0, mode="nearest")
     rho = np.clip(np.sum(z[1:] * z[:-1], axis=0) / np.sum(z * z, axis=0), -0.999, 0.999)
     null = (1.0 - rho**2) / (1.0 - 2.0 * rho * np.cos(2.0 * np.pi * freqs[:, None]) + rho**2)
-    ratio = (power / null).mean(axis=1)
-    tested = freqs >= (smoothing + 2) / n
-    if not np.any(tested):
-        return None
     # squared correlation of two tapered ordinates k bins apart, and what it does to a sum of `width`
     overlap = np.abs(np.fft.rfft(taper**2)[1:width]) ** 2 / energy**2
     inflation = 1.0 + 2.0 * np.sum((width - np.arange(1, overlap.size + 1)) * overlap) / width
-    dof = 2 * width * z.shape[1] / inflation
-    threshold = chi2.isf(alpha / np.count_nonzero(tested), dof) / dof
-    ratio = np.where(tested, ratio, 0.0)
-    best = int(np.argmax(ratio))
-    return 1.0 / freqs[best] if ratio[best] > threshold else None
+    return _RedNoiseRatio(freqs, (power / null).mean(axis=1), 2 * width * z.shape[1] / inflation, freqs >= (smoothing + 2) / n)
 
 
 def _moving_sums(x: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:

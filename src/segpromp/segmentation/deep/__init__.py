@@ -95,7 +95,10 @@ class DeepSegmenter(BaseSegmenter):
         :class:`~segpromp.segmentation.base.BaseSegmenter`); chosen when None where the eigengap most
         exceeds the one of a drift without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``.
     window : int, optional
-        Window length in steps; the dominant period (at least 8) when None.
+        Window length in steps; the dominant period (at least 8) when None. For a recording of
+        one repeated pattern whose strongest harmonic is not its first,
+        :func:`~segpromp.segmentation.features.fundamental_period` gives the period at which it
+        repeats (see the segmentation guide for when that helps).
     min_duration : int, optional
         Shortest phase in steps; one window when None.
     penalty : float
