@@ -111,6 +111,11 @@ is kept, and each variant below replaces only what turns them into change points
   so that the states see the strongest oscillation and the pattern that repeats; clustered again as
   the library clusters, then the current path (the current path itself where there is no longer
   fundamental than the window);
+* ``log_amplitudes``: the stage-3 rows with the raw descriptors' two amplitudes on a log scale above
+  each channel's measurement noise (``_log_amplitude_descriptors``), clustered again as the library clusters,
+  then the current path; ``log_amplitudes_first_difference`` and ``log_amplitudes_median`` with the
+  floor from first differences or at the median amplitude; ``reclustered``: the library's own rows clustered again the same way (its control:
+  the clustering's seed is not the fit's);
 * ``no_temporal_edges``: the library's clustering on the kNN graph alone, without the edges
   between consecutive windows (whose chain biases the eigengap towards two states), then the current path;
 * ``step_or_ramp_merge``: the current path, then neighbouring runs joined while one straight
@@ -177,6 +182,9 @@ Prints one JSON document and a Markdown table (covering, found/true change point
 JSON's ``leave_one_suite_out`` (and the table's last line) chooses, for each suite left out in turn,
 the variant run with the best mean covering on the other suites, among those that do not read the
 truth, and gives its covering on the suite left out.
+``--grating-joint`` also fits the 12 grating demonstrations at once, at every seed, with the library's rows
+and with each log-amplitude floor among the variants run, and reports the adjusted Rand index of the phase
+types against the true phases (issue 14: at least 0.7), the mean covering and the number of states.
 ``--cache DIR`` keeps every recording's fits there (``.npz``, one folder per version of the segmentation code) and reads them back on the next run,
 so that a new variant is scored in seconds; ``--variants`` scores only the ones named, ``--suites``
 only on the suites named.
@@ -206,14 +214,14 @@ import state_path
 from segpromp.segmentation import boundaries
 from segpromp.segmentation.deep import _eigengap_scores, cluster_states
 from segpromp.segmentation.features import standardised_block
-from segpromp.segmentation.metrics import covering
+from segpromp.segmentation.metrics import adjusted_rand, covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
 VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigengap", "recursive_chain_split", "power_law_eigengap", "self_tuning_rotation", "state_count_medoid", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "states_10", "edges_scored", "suss_window",
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "descriptors_fundamental", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
             "fundamental_window", "fundamental_stretch8_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
@@ -339,6 +347,10 @@ def _fundamental_window(x: np.ndarray, stretch: int | None = None, line_test: bo
             return None
     return min(max(MIN_WINDOW, int(round(fundamental))), len(z) // 2)
 
+
+#: the variants of ``_log_amplitude_descriptors`` and their floor
+LOG_AMPLITUDES = {"log_amplitudes": "second_difference", "log_amplitudes_first_difference": "first_difference",
+                  "log_amplitudes_median": "median", "reclustered": None}
 
 #: DeepSegmenter arguments (beyond ``random_state`` and ``verbose=False``) of each cached fit, from the
 #: recording (``level_free``: the ``_LevelFree`` model)
@@ -830,6 +842,81 @@ def _descriptors_one_window(f: dict[str, Any]) -> dict[str, Any]:
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
+def _log_amplitude_descriptors(f: dict[str, Any], log: str | None = "second_difference") -> dict[str, Any]:
+    """The stage-3 rows with the raw descriptors' two amplitudes on a log scale (``_log_amplitudes``),
+    clustered again; ``log=None``: the library's rows, clustered again the same way (the control)."""
+    from segpromp.segmentation.deep import _z_scored
+    from segpromp.segmentation.features import local_descriptors
+
+    x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
+    w0 = max(2, f["stride"])
+    raw = local_descriptors(x, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
+    raw = (raw if log is None else _log_amplitudes(raw, x, log))[0][:: f["stride"]]
+    learned = f["features"][:, : f["n_learned"]]
+    rows = min(len(raw), len(learned))
+    features = np.concatenate([learned[:rows], standardised_block(raw[:rows])], axis=1)
+    return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
+
+
+def _log_amplitudes(raw: list[np.ndarray], scaled: list[np.ndarray], floor: str) -> list[np.ndarray]:
+    """The library's raw descriptors (amplitude median, then level, slope and spread over ``2 s``, per
+    recording) with the two amplitudes, the quadrature amplitude and the spread about the local line, as
+    ``log(a + ν)``, so that two quiet activities differ by their ratio as two loud ones do. ``ν`` per
+    channel, pooled over the recordings, at least 0.001: the measurement noise from second differences,
+    ``median|Δ²x| / (0.6745 √6)`` (``"second_difference"``, which a smooth motion's slope does not inflate),
+    from first differences, ``median|Δx| / (0.6745 √2)`` (``"first_difference"``), or the median amplitude
+    itself (``"median"``)."""
+    d = scaled[0].shape[1]
+    out = [r.copy() for r in raw]
+    stacked = np.concatenate(raw)
+    for block in (slice(0, d), slice(3 * d, 4 * d)):  # amplitude median; spread about the line
+        if floor == "median":
+            nu = np.median(stacked[:, block], axis=0)
+        else:
+            order = 2 if floor == "second_difference" else 1
+            steps = np.concatenate([np.abs(np.diff(x, n=order, axis=0)) for x in scaled])
+            nu = np.median(steps, axis=0) / (0.6745 * math.sqrt(6.0 if order == 2 else 2.0))
+        for r in out:
+            r[:, block] = np.log(r[:, block] + np.maximum(nu, 1e-3))
+    return out
+
+
+class _LogAmplitudes(_Recording):
+    """``_Recording`` whose raw descriptors have their amplitudes on a log scale (``_log_amplitudes``)."""
+
+    floor = "first_difference"
+
+    def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
+        from segpromp.segmentation.features import local_descriptors
+
+        learned = standardised_block(np.concatenate([uniform_filter1d(h, size=self._horizon(), axis=0, mode="nearest") for h in hidden]))
+        w0 = max(2, self.stride_)
+        raw = _log_amplitudes(local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,)), scaled, self.floor)
+        self.state_features_ = np.concatenate([learned, standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))], axis=1)
+        return self.state_features_
+
+
+def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[dict[str, float]]]:
+    """The 12 grating demonstrations fitted at once, per seed, with the library's rows (floor None) and with
+    log amplitudes over each floor: the adjusted Rand index of the phase types against the true phases,
+    the mean covering, the number of states."""
+    from segpromp.datasets import real
+
+    data = real.load_grating()
+    truth = np.concatenate(data.labels)
+    out: dict[str, list[dict[str, float]]] = {}
+    for floor in floors:
+        for seed in seeds:
+            model = _Recording if floor is None else type("_Floored", (_LogAmplitudes,), {"floor": floor})
+            seg = model(random_state=seed, verbose=False).fit(data.demos)
+            covers = [covering(c, cp, d.shape[0]) for c, cp, d in zip(data.change_points, seg.change_points_, data.demos)]
+            out.setdefault(floor or "library", []).append({
+                "adjusted_rand": float(adjusted_rand(truth, np.concatenate(seg.labels_))),
+                "covering": float(np.mean(covers)), "n_states": int(seg.n_states_)})
+            print(f"[boundaries bench] grating joint, {floor or 'library'}, random_state={seed}: {out[floor or 'library'][-1]}", file=sys.stderr)
+    return out
+
+
 def _descriptors_fundamental(f: dict[str, Any]) -> dict[str, Any]:
     """The stage-3 rows with a third block: the raw descriptors over the recording's fundamental period
     (``_fundamental_window``), so that the states see both time scales; clustered again as the library clusters."""
@@ -1022,6 +1109,9 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
     if name == "descriptors_one_window":
         g = _descriptors_one_window(f)
         return _path(g, g["labels"])
+    if name in LOG_AMPLITUDES:
+        g = _log_amplitude_descriptors(f, LOG_AMPLITUDES[name])
+        return _path(g, g["labels"])
     if name == "no_temporal_edges":
         return _path(f, _clustered_with(f, temporal=False))
     if name == "step_or_ramp_merge":
@@ -1129,6 +1219,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
     parser.add_argument("--suites", nargs="+", choices=SUITES, default=list(SUITES), help="the suites to report (default all)")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0], help="DeepSegmenter random_state of the fits; each suite's mean over them is reported")
+    parser.add_argument("--grating-joint", action="store_true", help="also fit the 12 grating demos at once with each log-amplitude variant run")
     args = parser.parse_args(argv)
     suites = [s for s in SUITES if s in args.suites]
     items = [(suite, name, x, truth) for suite in suites for name, x, truth in load_suite(suite, args.quick)]
@@ -1177,9 +1268,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for variant, per_suite in by_seed.items()
     }
     chosen = _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH))
+    joint = grating_joint(args.seeds, [None, *dict.fromkeys(LOG_AMPLITUDES[v] for v in args.variants if LOG_AMPLITUDES.get(v))]) if args.grating_joint else {}
     out = emit({"quick": args.quick, "seeds": args.seeds, "variants": results, "by_seed": by_seed, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),
-                "leave_one_suite_out": chosen,
+                "leave_one_suite_out": chosen, "grating_joint": joint,
                 "chain_null_check": _chain_null_check()}, args.out)
     table = ["| variant | " + " | ".join(suites) + " |", "|---" * (len(suites) + 1) + "|"]
     for variant, by_suite in results.items():
@@ -1191,6 +1283,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if len(chosen) > 1:  # each suite left out in turn: the variant best on the others, and its covering there
         table += ["", "Leave one suite out (among the variants run that do not read the truth): "
                   + "; ".join(f"{s} -> {c['chosen']} {c['covering']:.3f}" for s, c in chosen.items())]
+    for rows, runs in joint.items():  # the 12 grating demos fitted at once
+        table.append(f"Grating demos fitted at once, {rows}: ARI " + " / ".join(f"{r['adjusted_rand']:.3f}" for r in runs)
+                     + ", covering " + " / ".join(f"{r['covering']:.3f}" for r in runs) + ", states " + " / ".join(str(r["n_states"]) for r in runs))
     emit_table(table, args.out)
     return out
 
