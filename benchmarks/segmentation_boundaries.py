@@ -114,7 +114,10 @@ is kept, and each variant below replaces only what turns them into change points
 * ``log_amplitudes``: the stage-3 rows with the raw descriptors' two amplitudes on a log scale above
   each channel's measurement noise (``_log_amplitude_descriptors``), clustered again as the library clusters,
   then the current path; ``log_amplitudes_first_difference`` and ``log_amplitudes_median`` with the
-  floor from first differences or at the median amplitude; ``reclustered``: the library's own rows clustered again the same way (its control:
+  floor from first differences or at the median amplitude, ``log_amplitudes_centred`` with first
+  differences and each recording's median log amplitude subtracted; ``log_energy``: the library's rows
+  with a third block, the two amplitudes over all channels together on a log scale (``_log_energy_block``),
+  clustered again; ``reclustered``: the library's own rows clustered again the same way (its control:
   the clustering's seed is not the fit's);
 * ``no_temporal_edges``: the library's clustering on the kNN graph alone, without the edges
   between consecutive windows (whose chain biases the eigengap towards two states), then the current path;
@@ -221,7 +224,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "log_energy", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
             "fundamental_window", "fundamental_stretch8_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
@@ -350,7 +353,7 @@ def _fundamental_window(x: np.ndarray, stretch: int | None = None, line_test: bo
 
 #: the variants of ``_log_amplitude_descriptors`` and their floor
 LOG_AMPLITUDES = {"log_amplitudes": "second_difference", "log_amplitudes_first_difference": "first_difference",
-                  "log_amplitudes_median": "median", "reclustered": None}
+                  "log_amplitudes_median": "median", "log_amplitudes_centred": "first_difference_centred", "reclustered": None}
 
 #: DeepSegmenter arguments (beyond ``random_state`` and ``verbose=False``) of each cached fit, from the
 #: recording (``level_free``: the ``_LevelFree`` model)
@@ -865,7 +868,9 @@ def _log_amplitudes(raw: list[np.ndarray], scaled: list[np.ndarray], floor: str)
     channel, pooled over the recordings, at least 0.001: the measurement noise from second differences,
     ``median|Δ²x| / (0.6745 √6)`` (``"second_difference"``, which a smooth motion's slope does not inflate),
     from first differences, ``median|Δx| / (0.6745 √2)`` (``"first_difference"``), or the median amplitude
-    itself (``"median"``)."""
+    itself (``"median"``); ``"first_difference_centred"``: then each recording's median log amplitude
+    subtracted (its overall gain, a session's or a sensor placement's, removed; the same rows as
+    ``"first_difference"`` for one recording, whose columns are standardised anyway)."""
     d = scaled[0].shape[1]
     out = [r.copy() for r in raw]
     stacked = np.concatenate(raw)
@@ -873,12 +878,50 @@ def _log_amplitudes(raw: list[np.ndarray], scaled: list[np.ndarray], floor: str)
         if floor == "median":
             nu = np.median(stacked[:, block], axis=0)
         else:
-            order = 2 if floor == "second_difference" else 1
+            order = 2 if floor == "second_difference" else 1  # first differences for both first_difference floors
             steps = np.concatenate([np.abs(np.diff(x, n=order, axis=0)) for x in scaled])
             nu = np.median(steps, axis=0) / (0.6745 * math.sqrt(6.0 if order == 2 else 2.0))
         for r in out:
             r[:, block] = np.log(r[:, block] + np.maximum(nu, 1e-3))
+            if floor == "first_difference_centred":
+                r[:, block] -= np.median(r[:, block], axis=0)
     return out
+
+
+def _log_energy_block(scaled: list[np.ndarray], w0: int, stride: int) -> np.ndarray:
+    """A third block for the stage-3 rows: the motion's two amplitudes over all channels together, the
+    quadrature amplitude and the spread about the local line (each the root of the channels' squares), as
+    ``log(a + ν)`` with ``ν`` the channels' noise levels (first differences, ``median|Δx| / (0.6745 √2)``,
+    root of the squares, at least 0.001): how much the body moves, on a ratio scale, without magnifying a
+    channel that only carries noise."""
+    from segpromp.segmentation.features import local_descriptors
+
+    d = scaled[0].shape[1]
+    raw = local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
+    steps = np.concatenate([np.abs(np.diff(x, axis=0)) for x in scaled])
+    nu = max(float(np.sqrt(np.sum((np.median(steps, axis=0) / (0.6745 * math.sqrt(2.0))) ** 2))), 1e-3)
+    energy = [np.stack([np.log(np.sqrt(np.sum(r[:, block] ** 2, axis=1)) + nu) for block in (slice(0, d), slice(3 * d, 4 * d))], axis=1) for r in raw]
+    return standardised_block(np.concatenate([e[::stride] for e in energy]))
+
+
+class _LogEnergy(_Recording):
+    """``_Recording`` with ``_log_energy_block`` as a third block of the clustered rows."""
+
+    def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
+        rows = super()._state_features(scaled, hidden)
+        self.state_features_ = np.concatenate([rows, _log_energy_block(scaled, max(2, self.stride_), self.stride_)], axis=1)
+        return self.state_features_
+
+
+def _log_energy_descriptors(f: dict[str, Any]) -> dict[str, Any]:
+    """The stage-3 rows with ``_log_energy_block`` added, clustered again."""
+    from segpromp.segmentation.deep import _z_scored
+
+    x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
+    energy = _log_energy_block(x, max(2, f["stride"]), f["stride"])
+    rows = min(len(energy), len(f["features"]))
+    features = np.concatenate([f["features"][:rows], energy[:rows]], axis=1)
+    return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
 class _LogAmplitudes(_Recording):
@@ -897,8 +940,8 @@ class _LogAmplitudes(_Recording):
 
 
 def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[dict[str, float]]]:
-    """The 12 grating demonstrations fitted at once, per seed, with the library's rows (floor None) and with
-    log amplitudes over each floor: the adjusted Rand index of the phase types against the true phases,
+    """The 12 grating demonstrations fitted at once, per seed, with the library's rows (floor None), with
+    log amplitudes over each floor, and with the log energy block (``"energy"``): the adjusted Rand index of the phase types against the true phases,
     the mean covering, the number of states."""
     from segpromp.datasets import real
 
@@ -907,7 +950,7 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
     out: dict[str, list[dict[str, float]]] = {}
     for floor in floors:
         for seed in seeds:
-            model = _Recording if floor is None else type("_Floored", (_LogAmplitudes,), {"floor": floor})
+            model = _Recording if floor is None else _LogEnergy if floor == "energy" else type("_Floored", (_LogAmplitudes,), {"floor": floor})
             seg = model(random_state=seed, verbose=False).fit(data.demos)
             covers = [covering(c, cp, d.shape[0]) for c, cp, d in zip(data.change_points, seg.change_points_, data.demos)]
             out.setdefault(floor or "library", []).append({
@@ -1112,6 +1155,9 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
     if name in LOG_AMPLITUDES:
         g = _log_amplitude_descriptors(f, LOG_AMPLITUDES[name])
         return _path(g, g["labels"])
+    if name == "log_energy":
+        g = _log_energy_descriptors(f)
+        return _path(g, g["labels"])
     if name == "no_temporal_edges":
         return _path(f, _clustered_with(f, temporal=False))
     if name == "step_or_ramp_merge":
@@ -1268,7 +1314,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for variant, per_suite in by_seed.items()
     }
     chosen = _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH))
-    joint = grating_joint(args.seeds, [None, *dict.fromkeys(LOG_AMPLITUDES[v] for v in args.variants if LOG_AMPLITUDES.get(v))]) if args.grating_joint else {}
+    floors = [*dict.fromkeys(LOG_AMPLITUDES[v] for v in args.variants if LOG_AMPLITUDES.get(v))] + (["energy"] if "log_energy" in args.variants else [])
+    joint = grating_joint(args.seeds, [None, *floors]) if args.grating_joint else {}
     out = emit({"quick": args.quick, "seeds": args.seeds, "variants": results, "by_seed": by_seed, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),
                 "leave_one_suite_out": chosen, "grating_joint": joint,
