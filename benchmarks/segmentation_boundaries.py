@@ -187,7 +187,8 @@ the variant run with the best mean covering on the other suites, among those tha
 truth, and gives its covering on the suite left out.
 ``--grating-joint`` also fits the 12 grating demonstrations at once, at every seed, with the library's rows
 and with each log-amplitude floor among the variants run, and reports the adjusted Rand index of the phase
-types against the true phases (issue 14: at least 0.7), the mean covering and the number of states.
+types against the true phases (issue 14: at least 0.7), the mean covering and the number of states, and the
+adjusted Rand index with ``n_states=3`` (the true number of phases) given.
 ``--cache DIR`` keeps every recording's fits there (``.npz``, one folder per version of the segmentation code) and reads them back on the next run,
 so that a new variant is scored in seconds; ``--variants`` scores only the ones named, ``--suites``
 only on the suites named.
@@ -941,8 +942,8 @@ class _LogAmplitudes(_Recording):
 
 def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[dict[str, float]]]:
     """The 12 grating demonstrations fitted at once, per seed, with the library's rows (floor None), with
-    log amplitudes over each floor, and with the log energy block (``"energy"``): the adjusted Rand index of the phase types against the true phases,
-    the mean covering, the number of states."""
+    log amplitudes over each floor, and with the log energy block (``"energy"``): the adjusted Rand index of the phase types against the true phases
+    (also with ``n_states=3`` given), the mean covering, the number of states."""
     from segpromp.datasets import real
 
     data = real.load_grating()
@@ -953,9 +954,11 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
             model = _Recording if floor is None else _LogEnergy if floor == "energy" else type("_Floored", (_LogAmplitudes,), {"floor": floor})
             seg = model(random_state=seed, verbose=False).fit(data.demos)
             covers = [covering(c, cp, d.shape[0]) for c, cp, d in zip(data.change_points, seg.change_points_, data.demos)]
+            three = model(n_states=3, random_state=seed, verbose=False).fit(data.demos)  # the true number of phases, given
             out.setdefault(floor or "library", []).append({
                 "adjusted_rand": float(adjusted_rand(truth, np.concatenate(seg.labels_))),
-                "covering": float(np.mean(covers)), "n_states": int(seg.n_states_)})
+                "covering": float(np.mean(covers)), "n_states": int(seg.n_states_),
+                "adjusted_rand_3_states": float(adjusted_rand(truth, np.concatenate(three.labels_)))})
             print(f"[boundaries bench] grating joint, {floor or 'library'}, random_state={seed}: {out[floor or 'library'][-1]}", file=sys.stderr)
     return out
 
@@ -1332,7 +1335,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                   + "; ".join(f"{s} -> {c['chosen']} {c['covering']:.3f}" for s, c in chosen.items())]
     for rows, runs in joint.items():  # the 12 grating demos fitted at once
         table.append(f"Grating demos fitted at once, {rows}: ARI " + " / ".join(f"{r['adjusted_rand']:.3f}" for r in runs)
-                     + ", covering " + " / ".join(f"{r['covering']:.3f}" for r in runs) + ", states " + " / ".join(str(r["n_states"]) for r in runs))
+                     + ", covering " + " / ".join(f"{r['covering']:.3f}" for r in runs) + ", states " + " / ".join(str(r["n_states"]) for r in runs)
+                     + "; with 3 states given, ARI " + " / ".join(f"{r['adjusted_rand_3_states']:.3f}" for r in runs))
     emit_table(table, args.out)
     return out
 
