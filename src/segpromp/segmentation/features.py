@@ -111,7 +111,8 @@ def fundamental_period(recordings: list[np.ndarray], stretch: int | None = 8, mo
     Parameters
     ----------
     recordings : list of ndarray, each (T_i, D)
-        Already scaled (e.g. z-scored) recordings.
+        The recordings, raw or scaled: each channel's scale does not matter (the periodicity test
+        and the autocorrelation are normalised per channel).
     stretch : int or None
         Length of the stretches, in fundamental periods.
     most : int
