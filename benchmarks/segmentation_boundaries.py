@@ -850,16 +850,29 @@ def _log_amplitude_descriptors(f: dict[str, Any], log: str | None = "second_diff
     """The stage-3 rows with the raw descriptors' two amplitudes on a log scale (``_log_amplitudes``),
     clustered again; ``log=None``: the library's rows, clustered again the same way (the control)."""
     from segpromp.segmentation.deep import _z_scored
-    from segpromp.segmentation.features import local_descriptors
 
     x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
-    w0 = max(2, f["stride"])
-    raw = local_descriptors(x, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
+    raw = _library_descriptors(x, f["stride"])
     raw = (raw if log is None else _log_amplitudes(raw, x, log))[0][:: f["stride"]]
     learned = f["features"][:, : f["n_learned"]]
     rows = min(len(raw), len(learned))
     features = np.concatenate([learned[:rows], standardised_block(raw[:rows])], axis=1)
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
+
+
+def _library_descriptors(scaled: list[np.ndarray], stride: int) -> list[np.ndarray]:
+    """DeepSegmenter's raw descriptors of each recording, per step (``_state_features``' arguments)."""
+    from segpromp.segmentation.features import local_descriptors
+
+    w0 = max(2, stride)
+    return local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
+
+
+def _noise_level(scaled: list[np.ndarray], order: int = 1) -> np.ndarray:
+    """Each channel's white-noise deviation from its differences of ``order`` 1 or 2, pooled over the
+    recordings: ``median|Δx| / (0.6745 √2)`` or ``median|Δ²x| / (0.6745 √6)``."""
+    steps = np.concatenate([np.abs(np.diff(x, n=order, axis=0)) for x in scaled])
+    return np.median(steps, axis=0) / (0.6745 * math.sqrt(6.0 if order == 2 else 2.0))
 
 
 def _log_amplitudes(raw: list[np.ndarray], scaled: list[np.ndarray], floor: str) -> list[np.ndarray]:
@@ -878,10 +891,8 @@ def _log_amplitudes(raw: list[np.ndarray], scaled: list[np.ndarray], floor: str)
     for block in (slice(0, d), slice(3 * d, 4 * d)):  # amplitude median; spread about the line
         if floor == "median":
             nu = np.median(stacked[:, block], axis=0)
-        else:
-            order = 2 if floor == "second_difference" else 1  # first differences for both first_difference floors
-            steps = np.concatenate([np.abs(np.diff(x, n=order, axis=0)) for x in scaled])
-            nu = np.median(steps, axis=0) / (0.6745 * math.sqrt(6.0 if order == 2 else 2.0))
+        else:  # first differences for both first_difference floors
+            nu = _noise_level(scaled, 2 if floor == "second_difference" else 1)
         for r in out:
             r[:, block] = np.log(r[:, block] + np.maximum(nu, 1e-3))
             if floor == "first_difference_centred":
@@ -889,18 +900,15 @@ def _log_amplitudes(raw: list[np.ndarray], scaled: list[np.ndarray], floor: str)
     return out
 
 
-def _log_energy_block(scaled: list[np.ndarray], w0: int, stride: int) -> np.ndarray:
+def _log_energy_block(scaled: list[np.ndarray], stride: int) -> np.ndarray:
     """A third block for the stage-3 rows: the motion's two amplitudes over all channels together, the
     quadrature amplitude and the spread about the local line (each the root of the channels' squares), as
     ``log(a + ν)`` with ``ν`` the channels' noise levels (first differences, ``median|Δx| / (0.6745 √2)``,
     root of the squares, at least 0.001): how much the body moves, on a ratio scale, without magnifying a
     channel that only carries noise."""
-    from segpromp.segmentation.features import local_descriptors
-
     d = scaled[0].shape[1]
-    raw = local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
-    steps = np.concatenate([np.abs(np.diff(x, axis=0)) for x in scaled])
-    nu = max(float(np.sqrt(np.sum((np.median(steps, axis=0) / (0.6745 * math.sqrt(2.0))) ** 2))), 1e-3)
+    raw = _library_descriptors(scaled, stride)
+    nu = max(float(np.sqrt(np.sum(_noise_level(scaled) ** 2))), 1e-3)
     energy = [np.stack([np.log(np.sqrt(np.sum(r[:, block] ** 2, axis=1)) + nu) for block in (slice(0, d), slice(3 * d, 4 * d))], axis=1) for r in raw]
     return standardised_block(np.concatenate([e[::stride] for e in energy]))
 
@@ -910,7 +918,7 @@ class _LogEnergy(_Recording):
 
     def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
         rows = super()._state_features(scaled, hidden)
-        self.state_features_ = np.concatenate([rows, _log_energy_block(scaled, max(2, self.stride_), self.stride_)], axis=1)
+        self.state_features_ = np.concatenate([rows, _log_energy_block(scaled, self.stride_)], axis=1)
         return self.state_features_
 
 
@@ -919,7 +927,7 @@ def _log_energy_descriptors(f: dict[str, Any]) -> dict[str, Any]:
     from segpromp.segmentation.deep import _z_scored
 
     x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
-    energy = _log_energy_block(x, max(2, f["stride"]), f["stride"])
+    energy = _log_energy_block(x, f["stride"])
     rows = min(len(energy), len(f["features"]))
     features = np.concatenate([f["features"][:rows], energy[:rows]], axis=1)
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
@@ -931,11 +939,8 @@ class _LogAmplitudes(_Recording):
     floor = "first_difference"
 
     def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
-        from segpromp.segmentation.features import local_descriptors
-
-        learned = standardised_block(np.concatenate([uniform_filter1d(h, size=self._horizon(), axis=0, mode="nearest") for h in hidden]))
-        w0 = max(2, self.stride_)
-        raw = _log_amplitudes(local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,)), scaled, self.floor)
+        learned = super()._state_features(scaled, hidden)[:, : hidden[0].shape[1]]
+        raw = _log_amplitudes(_library_descriptors(scaled, self.stride_), scaled, self.floor)
         self.state_features_ = np.concatenate([learned, standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))], axis=1)
         return self.state_features_
 
