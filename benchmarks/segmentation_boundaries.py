@@ -117,8 +117,9 @@ is kept, and each variant below replaces only what turns them into change points
   floor from first differences or at the median amplitude, ``log_amplitudes_centred`` with first
   differences and each recording's median log amplitude subtracted; ``log_energy``: the library's rows
   with a third block, the two amplitudes over all channels together on a log scale (``_log_energy_block``),
-  clustered again; ``reclustered``: the library's own rows clustered again the same way (its control:
-  the clustering's seed is not the fit's);
+  clustered again; ``linear_amplitudes``: the amplitudes linear (the library's rows until it adopted the
+  first differences' floor), clustered again; ``reclustered``: the library's own rows clustered again the
+  same way (the control: the clustering's seed is not the fit's);
 * ``no_temporal_edges``: the library's clustering on the kNN graph alone, without the edges
   between consecutive windows (whose chain biases the eigengap towards two states), then the current path;
 * ``step_or_ramp_merge``: the current path, then neighbouring runs joined while one straight
@@ -186,9 +187,11 @@ JSON's ``leave_one_suite_out`` (and the table's last line) chooses, for each sui
 the variant run with the best mean covering on the other suites, among those that do not read the
 truth, and gives its covering on the suite left out.
 ``--grating-joint`` also fits the 12 grating demonstrations at once, at every seed, with the library's rows
-and with each log-amplitude floor among the variants run, and reports the adjusted Rand index of the phase
-types against the true phases (issue 14: at least 0.7), the mean covering and the number of states, and the
-adjusted Rand index with ``n_states=3`` (the true number of phases) given.
+and with each amplitude floor among the variants run, and reports the adjusted Rand index of the phase
+types against the true phases (issue 14: at least 0.7), the mean covering and the number of states (the most
+that the eigengap finds on one demo's own rows; the JSON lists each demo's), the adjusted Rand index with
+``n_states=3`` (the true number of phases) given, and with the number of states from the eigengap of all
+the demos' rows together (``_PooledCount``, the library's rule until 2026-12-24).
 ``--cache DIR`` keeps every recording's fits there (``.npz``, one folder per version of the segmentation code) and reads them back on the next run,
 so that a new variant is scored in seconds; ``--variants`` scores only the ones named, ``--suites``
 only on the suites named.
@@ -225,7 +228,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "log_energy", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
             "fundamental_window", "fundamental_stretch8_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
@@ -354,7 +357,8 @@ def _fundamental_window(x: np.ndarray, stretch: int | None = None, line_test: bo
 
 #: the variants of ``_log_amplitude_descriptors`` and their floor
 LOG_AMPLITUDES = {"log_amplitudes": "second_difference", "log_amplitudes_first_difference": "first_difference",
-                  "log_amplitudes_median": "median", "log_amplitudes_centred": "first_difference_centred", "reclustered": None}
+                  "log_amplitudes_median": "median", "log_amplitudes_centred": "first_difference_centred",
+                  "linear_amplitudes": "linear", "reclustered": "first_difference"}
 
 #: DeepSegmenter arguments (beyond ``random_state`` and ``verbose=False``) of each cached fit, from the
 #: recording (``level_free``: the ``_LevelFree`` model)
@@ -846,14 +850,14 @@ def _descriptors_one_window(f: dict[str, Any]) -> dict[str, Any]:
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
-def _log_amplitude_descriptors(f: dict[str, Any], log: str | None = "second_difference") -> dict[str, Any]:
-    """The stage-3 rows with the raw descriptors' two amplitudes on a log scale (``_log_amplitudes``),
-    clustered again; ``log=None``: the library's rows, clustered again the same way (the control)."""
+def _log_amplitude_descriptors(f: dict[str, Any], log: str = "second_difference") -> dict[str, Any]:
+    """The stage-3 rows with the raw descriptors' two amplitudes on a log scale (``_log_amplitudes``,
+    ``log="first_difference"``: the library's rows), or linear (``"linear"``), clustered again."""
     from segpromp.segmentation.deep import _z_scored
 
     x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
     raw = _library_descriptors(x, f["stride"])
-    raw = (raw if log is None else _log_amplitudes(raw, x, log))[0][:: f["stride"]]
+    raw = _log_amplitudes(raw, x, log)[0][:: f["stride"]]
     learned = f["features"][:, : f["n_learned"]]
     rows = min(len(raw), len(learned))
     features = np.concatenate([learned[:rows], standardised_block(raw[:rows])], axis=1)
@@ -884,9 +888,12 @@ def _log_amplitudes(raw: list[np.ndarray], scaled: list[np.ndarray], floor: str)
     from first differences, ``median|Δx| / (0.6745 √2)`` (``"first_difference"``), or the median amplitude
     itself (``"median"``); ``"first_difference_centred"``: then each recording's median log amplitude
     subtracted (its overall gain, a session's or a sensor placement's, removed; the same rows as
-    ``"first_difference"`` for one recording, whose columns are standardised anyway)."""
+    ``"first_difference"`` for one recording, whose columns are standardised anyway); ``"linear"``: the
+    amplitudes as they are (the library's rows before it took the first differences' floor)."""
     d = scaled[0].shape[1]
     out = [r.copy() for r in raw]
+    if floor == "linear":
+        return out
     stacked = np.concatenate(raw)
     for block in (slice(0, d), slice(3 * d, 4 * d)):  # amplitude median; spread about the line
         if floor == "median":
@@ -945,6 +952,17 @@ class _LogAmplitudes(_Recording):
         return self.state_features_
 
 
+class _PooledCount:
+    """Mixin for a fit of several recordings at once: the number of states from the eigengap of all
+    their rows together (the library's rule before it read each recording's own rows)."""
+
+    def _states(self, scaled, hidden, p, rng):  # type: ignore[no-untyped-def]
+        labels, info = cluster_states(self._state_features(scaled, hidden), p["n_states"], int(rng.randint(0, 2**31 - 1)))
+        self.spectral_info_ = info
+        self.window_states_ = np.split(labels, np.cumsum([h.shape[0] for h in hidden])[:-1])
+        return self.window_states_
+
+
 def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[dict[str, float]]]:
     """The 12 grating demonstrations fitted at once, per seed, with the library's rows (floor None), with
     log amplitudes over each floor, and with the log energy block (``"energy"``): the adjusted Rand index of the phase types against the true phases
@@ -960,10 +978,15 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
             seg = model(random_state=seed, verbose=False).fit(data.demos)
             covers = [covering(c, cp, d.shape[0]) for c, cp, d in zip(data.change_points, seg.change_points_, data.demos)]
             three = model(n_states=3, random_state=seed, verbose=False).fit(data.demos)  # the true number of phases, given
-            out.setdefault(floor or "library", []).append({
-                "adjusted_rand": float(adjusted_rand(truth, np.concatenate(seg.labels_))),
-                "covering": float(np.mean(covers)), "n_states": int(seg.n_states_),
-                "adjusted_rand_3_states": float(adjusted_rand(truth, np.concatenate(three.labels_)))})
+            entry = {"adjusted_rand": float(adjusted_rand(truth, np.concatenate(seg.labels_))),
+                     "covering": float(np.mean(covers)), "n_states": int(seg.n_states_),
+                     "adjusted_rand_3_states": float(adjusted_rand(truth, np.concatenate(three.labels_)))}
+            entry["recording_n_states"] = [int(k) for k in seg.spectral_info_["recording_n_states"]]
+            pooled = type("_Pooled", (_PooledCount, model), {})(random_state=seed, verbose=False).fit(data.demos)
+            entry["adjusted_rand_pooled_count"] = float(adjusted_rand(truth, np.concatenate(pooled.labels_)))
+            entry["covering_pooled_count"] = float(np.mean([covering(c, cp, d.shape[0]) for c, cp, d in zip(data.change_points, pooled.change_points_, data.demos)]))
+            entry["n_states_pooled_count"] = int(pooled.n_states_)
+            out.setdefault(floor or "library", []).append(entry)
             print(f"[boundaries bench] grating joint, {floor or 'library'}, random_state={seed}: {out[floor or 'library'][-1]}", file=sys.stderr)
     return out
 
@@ -1322,7 +1345,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for variant, per_suite in by_seed.items()
     }
     chosen = _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH))
-    floors = [*dict.fromkeys(LOG_AMPLITUDES[v] for v in args.variants if LOG_AMPLITUDES.get(v))] + (["energy"] if "log_energy" in args.variants else [])
+    floors = [*dict.fromkeys(LOG_AMPLITUDES[v] for v in args.variants if LOG_AMPLITUDES.get(v, "first_difference") != "first_difference")] + (["energy"] if "log_energy" in args.variants else [])
     joint = grating_joint(args.seeds, [None, *floors]) if args.grating_joint else {}
     out = emit({"quick": args.quick, "seeds": args.seeds, "variants": results, "by_seed": by_seed, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),
@@ -1341,7 +1364,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     for rows, runs in joint.items():  # the 12 grating demos fitted at once
         table.append(f"Grating demos fitted at once, {rows}: ARI " + " / ".join(f"{r['adjusted_rand']:.3f}" for r in runs)
                      + ", covering " + " / ".join(f"{r['covering']:.3f}" for r in runs) + ", states " + " / ".join(str(r["n_states"]) for r in runs)
-                     + "; with 3 states given, ARI " + " / ".join(f"{r['adjusted_rand_3_states']:.3f}" for r in runs))
+                     + "; with 3 states given, ARI " + " / ".join(f"{r['adjusted_rand_3_states']:.3f}" for r in runs)
+                     + "; states from all rows' eigengap (the previous rule), ARI " + " / ".join(f"{r['adjusted_rand_pooled_count']:.3f}" for r in runs)
+                     + " with " + " / ".join(str(r["n_states_pooled_count"]) for r in runs) + " states")
     emit_table(table, args.out)
     return out
 

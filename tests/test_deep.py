@@ -119,6 +119,20 @@ def test_labels_consistent_across_two_recordings() -> None:
     assert quiet_a == quiet_b and loud_a == loud_b
 
 
+def test_states_of_a_joint_fit_are_counted_on_each_recording() -> None:
+    """A hold at another position in each recording, then the same oscillation: each recording by
+    itself shows two states; on the rows of all, the eigengap counts every recording's hold (5)."""
+    t = np.arange(400)
+    loud = np.column_stack([3.0 + np.sin(2 * np.pi * t / 8), -2.0 + np.cos(2 * np.pi * t / 8)])
+    rng = np.random.default_rng(0)
+    recordings = [np.where((t < 200)[:, None], float(offset), loud) + 0.05 * rng.standard_normal((400, 2)) for offset in range(4)]
+    seg = DeepSegmenter(random_state=0, **FAST).fit(recordings)
+    assert seg.spectral_info_["recording_n_states"] == [2, 2, 2, 2]
+    assert seg.n_states_ == 2
+    alone = DeepSegmenter(random_state=0, **FAST).fit(recordings[0])
+    assert "recording_n_states" not in alone.spectral_info_
+
+
 def test_torch_global_random_state_is_left_alone() -> None:
     torch.manual_seed(123)
     expected = torch.rand(3)

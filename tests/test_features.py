@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from segpromp.exceptions import ValidationError
-from segpromp.segmentation.features import Windows, dominant_period, fundamental_period, local_descriptors, standardised_block
+from segpromp.segmentation.features import Windows, dominant_period, fundamental_period, local_descriptors, noise_level, standardised_block
 
 
 @settings(max_examples=25, deadline=None)
@@ -135,6 +135,28 @@ def test_local_descriptors_one_row_per_step_and_amplitude_phase_invariant() -> N
     amplitude = f[:, 0]
     assert np.ptp(amplitude[100:400]) < 0.25 * amplitude[100:400].mean()
     assert amplitude[100:400].mean() > 2.0 * amplitude[600:900].mean()
+
+
+def test_noise_level_is_the_deviation_of_white_noise_pooled_over_recordings() -> None:
+    rng = np.random.default_rng(0)
+    recordings = [0.3 * rng.standard_normal((10_000, 2)) * [1.0, 2.0] + [5.0, -1.0] for _ in range(2)]
+    np.testing.assert_allclose(noise_level(recordings), [0.3, 0.6], rtol=0.03)
+
+
+def test_log_amplitudes_are_the_log_of_amplitude_plus_noise_the_rest_unchanged() -> None:
+    rng = np.random.default_rng(1)
+    t = np.arange(3000)
+    x = np.column_stack([np.where(t < 1500, 0.2, 2.0) * np.sin(2 * np.pi * t / 50), np.cos(2 * np.pi * t / 80)])
+    recordings = [x + 0.01 * rng.standard_normal(x.shape), x[::-1] + 0.01 * rng.standard_normal(x.shape)]
+    args = dict(w0=10, median_sizes=(41, 81), scales=(20, 40))
+    linear = np.concatenate(local_descriptors(recordings, **args))
+    logged = np.concatenate(local_descriptors(recordings, **args, log_amplitudes=True))
+    d = 2  # columns: two amplitude medians, then per scale level, slope and spread
+    amplitudes = np.r_[0 : 2 * d, 2 * d + 2 * d : 2 * d + 3 * d, 5 * d + 2 * d : 5 * d + 3 * d]
+    others = np.setdiff1d(np.arange(linear.shape[1]), amplitudes)
+    nu = np.maximum(noise_level(recordings), 1e-3)
+    np.testing.assert_allclose(logged[:, amplitudes], np.log(linear[:, amplitudes] + np.tile(nu, 4)), rtol=1e-12)
+    np.testing.assert_array_equal(logged[:, others], linear[:, others])
 
 
 def test_raw_amplitude_has_no_spike_at_a_jump() -> None:

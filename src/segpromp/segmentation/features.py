@@ -4,7 +4,8 @@
   red-noise test finds one; :func:`fundamental_period`: the multiple of it at which the motion
   repeats (a pattern whose strongest harmonic is not its first); it sets the deep segmenter's window;
 * :func:`window_features`, :func:`quadrature_amplitude` and :func:`local_descriptors`:
-  per-step level, slope, spread and phase-invariant amplitude of every channel;
+  per-step level, slope, spread and phase-invariant amplitude of every channel, the amplitudes
+  optionally on a log scale above :func:`noise_level`;
 * :class:`Windows`: the resampled, phase-invariant windows the autoencoder reads;
 * :func:`standardised_block`: a feature block scaled to a total variance of 1.
 
@@ -29,6 +30,7 @@ __all__ = [
     "fundamental_period",
     "window_features",
     "quadrature_amplitude",
+    "noise_level",
     "local_descriptors",
     "standardised_block",
     "Windows",
@@ -287,7 +289,21 @@ def quadrature_amplitude(level: np.ndarray, slope: np.ndarray) -> np.ndarray:
     return np.sqrt(centred**2 + (slope / omega) ** 2)
 
 
-def local_descriptors(scaled: list[np.ndarray], w0: int, median_sizes: Any, scales: Any) -> list[np.ndarray]:
+def noise_level(recordings: list[np.ndarray]) -> np.ndarray:
+    """Each channel's white-noise deviation, pooled over the recordings: ``median|Δx| / (0.6745 √2)``.
+
+    The first differences of white noise of deviation ``σ`` have a median absolute value of
+    ``0.6745 √2 σ``; a motion's slope adds to them, so in a moving phase this is an upper bound.
+
+    Returns
+    -------
+    ndarray of shape (D,)
+    """
+    steps = np.concatenate([np.abs(np.diff(x, axis=0)) for x in recordings])
+    return np.median(steps, axis=0) / (0.6745 * math.sqrt(2.0))
+
+
+def local_descriptors(scaled: list[np.ndarray], w0: int, median_sizes: Any, scales: Any, log_amplitudes: bool = False) -> list[np.ndarray]:
     """Per-step raw-signal descriptors of each (scaled) recording.
 
     The phase-invariant amplitude of :func:`quadrature_amplitude` (local level and slope
@@ -297,6 +313,11 @@ def local_descriptors(scaled: list[np.ndarray], w0: int, median_sizes: Any, scal
     removes it, where a mean would smear it into a short false phase), then
     :func:`window_features` at ``scales``.
 
+    With ``log_amplitudes``, both amplitudes, the quadrature amplitude and the spread about the
+    local line, are ``log(a + ν)``, ``ν`` each channel's :func:`noise_level` (at least 0.001):
+    two quiet motions then differ by their amplitudes' ratio as two loud ones do, and an
+    amplitude within the noise is the noise.
+
     Returns
     -------
     list of ndarray, each (T_i, D (len(median_sizes) + 3 len(scales)))
@@ -305,10 +326,16 @@ def local_descriptors(scaled: list[np.ndarray], w0: int, median_sizes: Any, scal
     base = np.concatenate([window_features(x, [w0]) for x in scaled])
     amplitude = quadrature_amplitude(base[:, :d], base[:, d : 2 * d] / w0)
     splits = np.cumsum([x.shape[0] for x in scaled])[:-1]
-    return [
-        np.concatenate([*(running_median(a, size) for size in median_sizes), window_features(x, scales)], axis=1)
-        for x, a in zip(scaled, np.split(amplitude, splits))
-    ]
+    noise = np.maximum(noise_level(scaled), 1e-3) if log_amplitudes else None
+    out = []
+    for x, a in zip(scaled, np.split(amplitude, splits)):
+        medians = [running_median(a, size) for size in median_sizes]
+        stats = window_features(x, scales).reshape(x.shape[0], len(scales), 3, d)  # level, slope, spread
+        if noise is not None:
+            medians = [np.log(m + noise) for m in medians]
+            stats[:, :, 2] = np.log(stats[:, :, 2] + noise)
+        out.append(np.concatenate([*medians, stats.reshape(x.shape[0], -1)], axis=1))
+    return out
 
 
 def standardised_block(features: np.ndarray) -> np.ndarray:

@@ -11,11 +11,13 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    ``[h→_t, h←_t]`` summarise the motion before and after each window.
 3. **States** (eq. 2, :func:`~segpromp.segmentation.spectral.spectral_state_labels`). The
    hidden states (averaged over one window) joined with raw descriptors at the same centres
-   (phase-invariant amplitude, local level, slope and spread), each block scaled to a total
-   variance of 1, are clustered on a Gaussian-affinity kNN graph; the number of states is
-   where the relative eigengap of the normalised Laplacian most exceeds the one of a drift
-   without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``. All recordings are clustered
-   together, so a state means the same in each.
+   (phase-invariant amplitude, local level, slope and spread, the amplitudes as ``log(a + ν)``
+   above each channel's noise ``ν``), each block scaled to a total variance of 1, are clustered
+   on a Gaussian-affinity kNN graph; the number of states is where the relative eigengap of the
+   normalised Laplacian most exceeds the one of a drift without states,
+   ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``. All recordings are clustered together, so a
+   state means the same in each; their number is the most that this eigengap finds on one
+   recording's own rows (on the rows of all, what only tells the recordings apart would count).
 4. **Boundaries** (:mod:`segpromp.segmentation.boundaries`). One criterion decides which
    state switches are change points: the cut of each recording's window states into phases
    of minimum description length. A phase is a distribution over the states, one state
@@ -93,7 +95,8 @@ class DeepSegmenter(BaseSegmenter):
     n_states : int, optional
         Number of states to cluster into (an upper bound on ``n_states_``, see
         :class:`~segpromp.segmentation.base.BaseSegmenter`); chosen when None where the eigengap most
-        exceeds the one of a drift without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``.
+        exceeds the one of a drift without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``, and
+        for several recordings the most states it finds on one recording's own windows.
     window : int, optional
         Window length in steps; the dominant period (at least 8) when None. For a recording of
         one repeated pattern whose strongest harmonic is not its first,
@@ -147,7 +150,9 @@ class DeepSegmenter(BaseSegmenter):
         The clustering's state of every window, before the boundary criterion (its
         labels are states; ``labels_`` are phase types).
     spectral_info_ : dict
-        What the spectral clustering returned besides the labels (eigenvalues, ...).
+        What the spectral clustering returned besides the labels (eigenvalues, ...); for several
+        recordings and ``n_states=None`` also ``"recording_n_states"``, the eigengap's number on
+        each recording's own windows.
     loss_history_ : dict
         Per-epoch training losses: ``"reconstruction"``, ``"manifold"`` and ``"rnn"``.
     """
@@ -267,9 +272,18 @@ class DeepSegmenter(BaseSegmenter):
         self, scaled: list[np.ndarray], hidden: list[np.ndarray], p: dict[str, Any], rng: np.random.RandomState
     ) -> list[np.ndarray]:
         """Stage 3: eq. (2) clustering of hidden states + raw descriptors; the state of every window, per recording."""
-        labels, info = cluster_states(self._state_features(scaled, hidden), p["n_states"], int(rng.randint(0, 2**31 - 1)))
-        self.spectral_info_ = info
-        self.window_states_ = np.split(labels, np.cumsum([h.shape[0] for h in hidden])[:-1])
+        features = self._state_features(scaled, hidden)
+        seed = int(rng.randint(0, 2**31 - 1))
+        splits = np.cumsum([h.shape[0] for h in hidden])[:-1]
+        n_states, counts = p["n_states"], None
+        if n_states is None and len(hidden) > 1:
+            # the eigengap on each recording's own rows, and the most states one recording shows: on the
+            # rows of all, what only tells the recordings apart (a session's offset) would count as states
+            counts = [cluster_states(rows, None, seed)[1]["n_states"] for rows in np.split(features, splits)]
+            n_states = max(counts)
+        labels, info = cluster_states(features, n_states, seed)
+        self.spectral_info_ = info if counts is None else dict(info, recording_n_states=counts)
+        self.window_states_ = np.split(labels, splits)
         return self.window_states_
 
     def _state_features(self, scaled: list[np.ndarray], hidden: list[np.ndarray]) -> np.ndarray:
@@ -279,7 +293,9 @@ class DeepSegmenter(BaseSegmenter):
         # averaged over one window: removes the within-period oscillation of the states
         learned = standardised_block(np.concatenate([uniform_filter1d(h, size=self._horizon(), axis=0, mode="nearest") for h in hidden]))
         w0 = max(2, self.stride_)
-        raw = local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
+        # amplitudes on a log scale: chosen over the linear one by leave-one-suite-out on every fold
+        # (benchmarks/segmentation_boundaries.py)
+        raw = local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,), log_amplitudes=True)
         raw = standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))
         return np.concatenate([learned, raw], axis=1)
 
