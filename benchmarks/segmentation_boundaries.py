@@ -191,7 +191,8 @@ and with each amplitude floor among the variants run, and reports the adjusted R
 types against the true phases (issue 14: at least 0.7), the mean covering and the number of states (the most
 that the eigengap finds on one demo's own rows; the JSON lists each demo's), the adjusted Rand index with
 ``n_states=3`` (the true number of phases) given, and with the number of states from the eigengap of all
-the demos' rows together (``_PooledCount``, the library's rule until 2026-12-24).
+the demos' rows together (the library's rule until 2026-12-24) or the median of the demos' own numbers
+(``_JointCount``).
 ``--cache DIR`` keeps every recording's fits there (``.npz``, one folder per version of the segmentation code) and reads them back on the next run,
 so that a new variant is scored in seconds; ``--variants`` scores only the ones named, ``--suites``
 only on the suites named.
@@ -952,14 +953,24 @@ class _LogAmplitudes(_Recording):
         return self.state_features_
 
 
-class _PooledCount:
-    """Mixin for a fit of several recordings at once: the number of states from the eigengap of all
-    their rows together (the library's rule before it read each recording's own rows)."""
+class _JointCount:
+    """Mixin for a fit of several recordings at once with another number of states than the library's
+    (the most that the eigengap finds on one recording's own rows): ``rule="pooled"``, the eigengap of
+    all their rows together (the library's rule until 2026-12-24); ``"median"``, the median of each
+    recording's own number, rounded up."""
+
+    rule = "pooled"
 
     def _states(self, scaled, hidden, p, rng):  # type: ignore[no-untyped-def]
-        labels, info = cluster_states(self._state_features(scaled, hidden), p["n_states"], int(rng.randint(0, 2**31 - 1)))
+        features = self._state_features(scaled, hidden)
+        seed = int(rng.randint(0, 2**31 - 1))
+        splits = np.cumsum([h.shape[0] for h in hidden])[:-1]
+        n_states = p["n_states"]
+        if self.rule == "median":
+            n_states = int(np.ceil(np.median([cluster_states(rows, None, seed)[1]["n_states"] for rows in np.split(features, splits)])))
+        labels, info = cluster_states(features, n_states, seed)
         self.spectral_info_ = info
-        self.window_states_ = np.split(labels, np.cumsum([h.shape[0] for h in hidden])[:-1])
+        self.window_states_ = np.split(labels, splits)
         return self.window_states_
 
 
@@ -982,10 +993,11 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
                      "covering": float(np.mean(covers)), "n_states": int(seg.n_states_),
                      "adjusted_rand_3_states": float(adjusted_rand(truth, np.concatenate(three.labels_)))}
             entry["recording_n_states"] = [int(k) for k in seg.spectral_info_["recording_n_states"]]
-            pooled = type("_Pooled", (_PooledCount, model), {})(random_state=seed, verbose=False).fit(data.demos)
-            entry["adjusted_rand_pooled_count"] = float(adjusted_rand(truth, np.concatenate(pooled.labels_)))
-            entry["covering_pooled_count"] = float(np.mean([covering(c, cp, d.shape[0]) for c, cp, d in zip(data.change_points, pooled.change_points_, data.demos)]))
-            entry["n_states_pooled_count"] = int(pooled.n_states_)
+            for rule in ("pooled", "median"):
+                other = type("_Counted", (_JointCount, model), {"rule": rule})(random_state=seed, verbose=False).fit(data.demos)
+                entry[f"adjusted_rand_{rule}_count"] = float(adjusted_rand(truth, np.concatenate(other.labels_)))
+                entry[f"covering_{rule}_count"] = float(np.mean([covering(c, cp, d.shape[0]) for c, cp, d in zip(data.change_points, other.change_points_, data.demos)]))
+                entry[f"n_states_{rule}_count"] = int(other.n_states_)
             out.setdefault(floor or "library", []).append(entry)
             print(f"[boundaries bench] grating joint, {floor or 'library'}, random_state={seed}: {out[floor or 'library'][-1]}", file=sys.stderr)
     return out
@@ -1366,7 +1378,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                      + ", covering " + " / ".join(f"{r['covering']:.3f}" for r in runs) + ", states " + " / ".join(str(r["n_states"]) for r in runs)
                      + "; with 3 states given, ARI " + " / ".join(f"{r['adjusted_rand_3_states']:.3f}" for r in runs)
                      + "; states from all rows' eigengap (the previous rule), ARI " + " / ".join(f"{r['adjusted_rand_pooled_count']:.3f}" for r in runs)
-                     + " with " + " / ".join(str(r["n_states_pooled_count"]) for r in runs) + " states")
+                     + " with " + " / ".join(str(r["n_states_pooled_count"]) for r in runs) + " states; with the median of the demos' own numbers, ARI "
+                     + " / ".join(f"{r['adjusted_rand_median_count']:.3f}" for r in runs) + " with " + " / ".join(str(r["n_states_median_count"]) for r in runs) + " states")
     emit_table(table, args.out)
     return out
 
