@@ -55,6 +55,8 @@ SYNTHETIC = ((5_000, 5), (20_000, 10), (100_000, 32))
 #: (steps, segments, channels, states) of the synthetic_wide recordings
 SYNTHETIC_WIDE = ((3_000, 6, 12, 4), (20_000, 15, 20, 5), (60_000, 40, 26, 6))
 METHODS = ("deep", "spectral", "peaks_kmeans", "clasp", "ruptures_rbf")
+#: run only when named: SpectralSegmenter with its amplitudes linear (the library's until 2026-12-24)
+EXTRA_METHODS = ("spectral_linear_amplitudes",)
 
 
 def progress(message: str) -> None:
@@ -107,12 +109,25 @@ def _znorm(x: np.ndarray) -> np.ndarray:
     return (x - x.mean(axis=0)) / sd
 
 
+class _LinearAmplitudeSpectral(sp.SpectralSegmenter):
+    """SpectralSegmenter whose descriptors' amplitudes are linear, not ``log(a + ν)``."""
+
+    @staticmethod
+    def _features(scaled: list[np.ndarray], scales: tuple[int, int, int]) -> list[np.ndarray]:
+        from segpromp.segmentation.features import local_descriptors
+
+        w0, w1, w2 = scales
+        return local_descriptors(scaled, w0, median_sizes=(2 * w0 + 1, 4 * w0 + 1), scales=(w1, w2))
+
+
 def method_runner(name: str, seed: int = 0) -> Callable[[np.ndarray], np.ndarray]:
     """A function recording ``(T, D)`` -> predicted change points (``seed``: DeepSegmenter's random_state)."""
     if name == "deep":
         return lambda x: sp.DeepSegmenter(random_state=seed, verbose=False).fit(x).change_points_
     if name == "spectral":
         return lambda x: sp.SpectralSegmenter(random_state=0).fit(x).change_points_
+    if name == "spectral_linear_amplitudes":
+        return lambda x: _LinearAmplitudeSpectral(random_state=0).fit(x).change_points_
     if name == "peaks_kmeans":
         return lambda x: sp.PeakKMeansSegmenter(n_clusters=3, random_state=0).fit(x).change_points_
     if name == "clasp":
@@ -243,7 +258,7 @@ def markdown(results: dict[str, Any]) -> str:
     head = "| method | " + " | ".join(f"{s} covering | {s} F1 | {s} found/true | {s} s" for s in suites) + " |"
     sep = "|---|" + "---|---|---|---|" * len(suites)
     rows = [head, sep]
-    for method in [m for m in METHODS if any(m in results["suites"][s] for s in suites)]:
+    for method in [m for m in (*METHODS, *EXTRA_METHODS) if any(m in results["suites"][s] for s in suites)]:
         cells = []
         for s in suites:
             r = results["suites"][s].get(method)
@@ -285,7 +300,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--quick", action="store_true", help="a few recordings per suite")
     parser.add_argument("--scale", action="store_true", help="also time a 100 000-step 7-D recording")
     parser.add_argument("--suites", nargs="*", choices=SUITES, default=list(SUITES))
-    parser.add_argument("--methods", nargs="*", choices=METHODS, default=list(METHODS))
+    parser.add_argument("--methods", nargs="*", choices=METHODS + EXTRA_METHODS, default=list(METHODS))
     parser.add_argument("--out", type=Path, default=None, help="write the JSON here (and the table as .md)")
     parser.add_argument("--deep-seeds", type=int, default=3,
                         help="also run DeepSegmenter with random_state 1 .. K-1 and report the covering's spread")

@@ -560,7 +560,9 @@ class SpectralSegmenter(BaseSegmenter):
     @staticmethod
     def _features(scaled: list[np.ndarray], scales: tuple[int, int, int]) -> list[np.ndarray]:
         w0, w1, w2 = scales
-        return local_descriptors(scaled, w0, median_sizes=(2 * w0 + 1, 4 * w0 + 1), scales=(w1, w2))
+        # amplitudes on DeepSegmenter's log scale: better on five of the six suites of
+        # benchmarks/segmentation.py, and on every one left out (method spectral_linear_amplitudes)
+        return local_descriptors(scaled, w0, median_sizes=(2 * w0 + 1, 4 * w0 + 1), scales=(w1, w2), log_amplitudes=True)
 
     @staticmethod
     def _prune(x: np.ndarray, labels: np.ndarray, radius: int, alpha: float) -> np.ndarray:
