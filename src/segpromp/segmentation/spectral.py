@@ -467,8 +467,9 @@ class SpectralSegmenter(BaseSegmenter):
        * :func:`~segpromp.segmentation.features.window_features` (local level, slope × w, amplitude about the local
          trend) at ``2 w0`` and ``4 w0``.
 
-       Every feature is in the units of the scaled channel (no per-feature whitening,
-       which would blow up features that are pure noise).
+       Level and slope are in the units of the scaled channel, the two amplitudes
+       ``log(a + ν)`` above the channel's :func:`~segpromp.segmentation.features.noise_level` ``ν``
+       (no per-feature whitening, which would blow up features that are pure noise).
     3. :func:`~segpromp.segmentation.spectral.spectral_state_labels` (eq. 2 affinity on a kNN graph, normalised
        Laplacian, eigengap, k-means).
     4. Runs shorter than ``min_duration`` (default ``2 w0``, about the width of the
