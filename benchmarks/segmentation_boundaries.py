@@ -875,9 +875,13 @@ def _library_descriptors(scaled: list[np.ndarray], stride: int) -> list[np.ndarr
 
 def _noise_level(scaled: list[np.ndarray], order: int = 1) -> np.ndarray:
     """Each channel's white-noise deviation from its differences of ``order`` 1 or 2, pooled over the
-    recordings: ``median|Δx| / (0.6745 √2)`` or ``median|Δ²x| / (0.6745 √6)``."""
-    steps = np.concatenate([np.abs(np.diff(x, n=order, axis=0)) for x in scaled])
-    return np.median(steps, axis=0) / (0.6745 * math.sqrt(6.0 if order == 2 else 2.0))
+    recordings: ``median|Δx| / (0.6745 √2)`` (the library's ``noise_level``) or ``median|Δ²x| / (0.6745 √6)``."""
+    from segpromp.segmentation.features import noise_level
+
+    if order == 1:
+        return noise_level(scaled)
+    steps = np.concatenate([np.abs(np.diff(x, n=2, axis=0)) for x in scaled])
+    return np.median(steps, axis=0) / (0.6745 * math.sqrt(6.0))
 
 
 def _log_amplitudes(raw: list[np.ndarray], scaled: list[np.ndarray], floor: str) -> list[np.ndarray]:
@@ -961,17 +965,8 @@ class _JointCount:
 
     rule = "pooled"
 
-    def _states(self, scaled, hidden, p, rng):  # type: ignore[no-untyped-def]
-        features = self._state_features(scaled, hidden)
-        seed = int(rng.randint(0, 2**31 - 1))
-        splits = np.cumsum([h.shape[0] for h in hidden])[:-1]
-        n_states = p["n_states"]
-        if self.rule == "median":
-            n_states = int(np.ceil(np.median([cluster_states(rows, None, seed)[1]["n_states"] for rows in np.split(features, splits)])))
-        labels, info = cluster_states(features, n_states, seed)
-        self.spectral_info_ = info
-        self.window_states_ = np.split(labels, splits)
-        return self.window_states_
+    def _joint_state_count(self, counts: list[int]) -> int | None:
+        return None if self.rule == "pooled" else int(np.ceil(np.median(counts)))
 
 
 def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[dict[str, float]]]:
@@ -982,21 +977,24 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
 
     data = real.load_grating()
     truth = np.concatenate(data.labels)
+
+    def mean_covering(seg: Any) -> float:
+        return float(np.mean([covering(c, cp, d.shape[0]) for c, cp, d in zip(data.change_points, seg.change_points_, data.demos)]))
+
     out: dict[str, list[dict[str, float]]] = {}
     for floor in floors:
         for seed in seeds:
             model = _Recording if floor is None else _LogEnergy if floor == "energy" else type("_Floored", (_LogAmplitudes,), {"floor": floor})
             seg = model(random_state=seed, verbose=False).fit(data.demos)
-            covers = [covering(c, cp, d.shape[0]) for c, cp, d in zip(data.change_points, seg.change_points_, data.demos)]
             three = model(n_states=3, random_state=seed, verbose=False).fit(data.demos)  # the true number of phases, given
             entry = {"adjusted_rand": float(adjusted_rand(truth, np.concatenate(seg.labels_))),
-                     "covering": float(np.mean(covers)), "n_states": int(seg.n_states_),
+                     "covering": mean_covering(seg), "n_states": int(seg.n_states_),
                      "adjusted_rand_3_states": float(adjusted_rand(truth, np.concatenate(three.labels_)))}
             entry["recording_n_states"] = [int(k) for k in seg.spectral_info_["recording_n_states"]]
             for rule in ("pooled", "median"):
                 other = type("_Counted", (_JointCount, model), {"rule": rule})(random_state=seed, verbose=False).fit(data.demos)
                 entry[f"adjusted_rand_{rule}_count"] = float(adjusted_rand(truth, np.concatenate(other.labels_)))
-                entry[f"covering_{rule}_count"] = float(np.mean([covering(c, cp, d.shape[0]) for c, cp, d in zip(data.change_points, other.change_points_, data.demos)]))
+                entry[f"covering_{rule}_count"] = mean_covering(other)
                 entry[f"n_states_{rule}_count"] = int(other.n_states_)
             out.setdefault(floor or "library", []).append(entry)
             print(f"[boundaries bench] grating joint, {floor or 'library'}, random_state={seed}: {out[floor or 'library'][-1]}", file=sys.stderr)

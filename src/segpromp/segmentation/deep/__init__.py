@@ -277,14 +277,20 @@ class DeepSegmenter(BaseSegmenter):
         splits = np.cumsum([h.shape[0] for h in hidden])[:-1]
         n_states, counts = p["n_states"], None
         if n_states is None and len(hidden) > 1:
-            # the eigengap on each recording's own rows, and the most states one recording shows: on the
-            # rows of all, what only tells the recordings apart (a session's offset) would count as states
-            counts = [cluster_states(rows, None, seed)[1]["n_states"] for rows in np.split(features, splits)]
-            n_states = max(counts)
+            # the eigengap on each recording's own rows: on the rows of all, what only tells the
+            # recordings apart (a session's offset) would count as states
+            counts = [state_count(rows) for rows in np.split(features, splits)]
+            n_states = self._joint_state_count(counts)
         labels, info = cluster_states(features, n_states, seed)
         self.spectral_info_ = info if counts is None else dict(info, recording_n_states=counts)
         self.window_states_ = np.split(labels, splits)
         return self.window_states_
+
+    @staticmethod
+    def _joint_state_count(counts: list[int]) -> int | None:
+        """The number of states of recordings fitted together, from each one's own: the most (each
+        recording's states are states of the whole, and demonstrations need not each show every state)."""
+        return max(counts)
 
     def _state_features(self, scaled: list[np.ndarray], hidden: list[np.ndarray]) -> np.ndarray:
         """The rows eq. (2) clusters, one per window of every recording: the GRU states joined with raw descriptors."""
@@ -333,6 +339,15 @@ def cluster_states(features: np.ndarray, n_states: int | None, random_state: int
         if chosen != info["n_states"]:
             labels, info = spectral_state_labels(features, n_states=chosen, **cluster)
     return labels, info
+
+
+def state_count(features: np.ndarray) -> int:
+    """:func:`cluster_states`' number of states for ``features`` (``n_states=None``), from the spectrum alone."""
+    from ..spectral import spectral_state_labels
+
+    # one state asks for the eigenvalues without the k-means, which they do not depend on
+    _, info = spectral_state_labels(features, n_states=1, max_landmarks=_LANDMARKS, max_states=_MAX_STATES)
+    return _chain_corrected_eigengap(info["eigenvalues"])
 
 
 def _eigengap_scores(eigenvalues: np.ndarray, exponent: float = 2.0) -> np.ndarray:
