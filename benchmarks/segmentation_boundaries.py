@@ -107,7 +107,7 @@ is kept, and each variant below replaces only what turns them into change points
   (the dominant period: they no longer follow the oscillation's phase) instead of ``2 s`` steps,
   clustered again as the library clusters, then the current path;
 * ``descriptors_fundamental``: the stage-3 rows with a third block, the raw descriptors (amplitude
-  median, level, slope, spread) over the recording's fundamental period (``_fundamental_window``),
+  median, level, slope, spread) over the whole recording's fundamental period (``_whole_fundamental``),
   so that the states see the strongest oscillation and the pattern that repeats; clustered again as
   the library clusters, then the current path (the current path itself where there is no longer
   fundamental than the window);
@@ -132,10 +132,13 @@ is kept, and each variant below replaces only what turns them into change points
   features, the learned block alone and the raw descriptors alone, each clustered into ``K``
   states and put through the current path, agree best (a state that both views see is real; a
   chain split falls at a different place in each), then the current path at that ``K``;
+* ``dominant_window``: DeepSegmenter refitted with the window at the periodicity test's period, the
+  strongest oscillation (the library's window until 2026-12-24), instead of the period at which the
+  motion repeats where that oscillation dominates (:func:`~segpromp.segmentation.features.fundamental_period`
+  on stretches of eight fundamentals, the library's since), then the current path;
 * ``fundamental_window``: DeepSegmenter refitted with the window at the recording's fundamental
-  period instead of the periodicity test's (``_fundamental_window``: the multiple of that period
-  at which the autocorrelation repeats, :func:`~segpromp.segmentation.features.fundamental_period`
-  read on the whole recording; a pattern whose strongest harmonic is not its first has its
+  period read on the whole recording (``_whole_fundamental``: the multiple of the strongest period
+  at which the autocorrelation repeats; a pattern whose strongest harmonic is not its first has its
   spectral peak at a fraction of its period, and features over a shorter window follow its phase),
   then the current path;
 * ``epochs_60``: DeepSegmenter refitted with three times the default training (60 epochs),
@@ -168,11 +171,9 @@ is kept, and each variant below replaces only what turns them into change points
   or the likelihood ratio of one line and one noise variance per channel against two (χ² with ``3 D + 1``
   degrees of freedom);
 * ``fundamental_line_window``: ``fundamental_window`` only where the fundamental's own spectral line
-  stands out from red noise (``_fundamental_window(line_test=True)``), the default window elsewhere;
-* ``fundamental_stretch8_window``: ``fundamental_window`` with the multiple read on stretches of eight
-  fundamentals, on those where the dominant oscillation is the strongest, and their lower median taken
-  (``fundamental_period``'s default, ``_fundamental_window(stretch=8)``); ``fundamental_stretch4_window`` and
-  ``fundamental_stretch16_window`` with stretches of four and sixteen (how much the length matters);
+  stands out from red noise (``_whole_fundamental(line_test=True)``), the dominant period elsewhere;
+* ``fundamental_stretch4_window``, ``fundamental_stretch16_window``: the library's window with the multiple
+  read on stretches of four or sixteen fundamentals instead of eight (how much the length matters);
 * ``level_free``: DeepSegmenter refitted with no level anywhere (neither the autoencoder's windows'
   mean level nor the raw descriptors' local level and amplitude): a state is a kind of motion
   wherever it happens, then the current path.
@@ -230,7 +231,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "fundamental_window", "fundamental_stretch8_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
+            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
@@ -329,31 +330,52 @@ def _suss(x: np.ndarray) -> int:
     return max(8, min(window, x.shape[0] // 2))
 
 
-def _fundamental_window(x: np.ndarray, stretch: int | None = None, line_test: bool = False) -> int | None:
-    """The library's window with the dominant period ``P`` replaced by the period at which the recording
-    repeats, :func:`~segpromp.segmentation.features.fundamental_period` (``stretch``: read on stretches of
-    that many fundamentals, None: on the whole recording); None (the library's own choice) without a
-    period, and where the fundamental is the period itself, so that such a recording shares the default fit.
-    ``line_test``: the fundamental only where its own spectral line stands out from red noise
-    (``features._red_noise_ratio``, level 0.01 over the ten multiples tried): a
-    recording that repeats every ``k P`` has a line there, while a mixture of activities of different
-    periods, whose autocorrelation peaks at a common multiple of them, has none.
-    """
-    from scipy.stats import chi2
-
+def _period_window(x: np.ndarray, period_of: Any) -> int | None:
+    """DeepSegmenter's window with its period from ``period_of(z)`` (``z``: the recording z-scored; None: no
+    period, the shortest window) instead of the library's, :func:`~segpromp.segmentation.features.fundamental_period`
+    on stretches of eight fundamentals; None where the two windows are the same, so that such a recording
+    shares the default fit."""
     from segpromp.segmentation.deep import _z_scored
-    from segpromp.segmentation.features import MIN_WINDOW, _red_noise_ratio, dominant_period, fundamental_period
+    from segpromp.segmentation.features import MIN_WINDOW, fundamental_period
 
     z = _z_scored([np.asarray(x, dtype=np.float64).reshape(len(x), -1)])[0]
-    fundamental = fundamental_period([z], stretch=stretch)
-    if fundamental is None or fundamental == dominant_period([z]):
-        return None
-    if line_test:
+
+    def window(period: float | None) -> int:
+        return min(MIN_WINDOW if period is None else max(MIN_WINDOW, int(round(period))), len(z) // 2)
+
+    own = window(period_of(z))
+    return None if own == window(fundamental_period([z])) else own
+
+
+def _whole_fundamental(z: np.ndarray, line_test: bool = False) -> float | None:
+    """The period at which the whole recording repeats (``fundamental_period(stretch=None)``); ``line_test``:
+    only where the fundamental's own spectral line stands out from red noise (``features._red_noise_ratio``,
+    level 0.01 over the ten multiples tried), the dominant period elsewhere: a recording that repeats every
+    ``k P`` has a line there, while a mixture of activities of different periods, whose autocorrelation
+    peaks at a common multiple of them, has none."""
+    from scipy.stats import chi2
+
+    from segpromp.segmentation.features import _red_noise_ratio, dominant_period, fundamental_period
+
+    fundamental = fundamental_period([z], stretch=None)
+    if line_test and fundamental is not None:
         test = _red_noise_ratio(z)
         line = int(np.argmin(np.abs(test.freqs - 1.0 / fundamental)))
         if test.ratio[line] <= chi2.isf(0.01 / 10, test.dof) / test.dof:
-            return None
-    return min(max(MIN_WINDOW, int(round(fundamental))), len(z) // 2)
+            return dominant_period([z])
+    return fundamental
+
+
+def _stretch_fundamental(z: np.ndarray, stretch: int) -> float | None:
+    from segpromp.segmentation.features import fundamental_period
+
+    return fundamental_period([z], stretch=stretch)
+
+
+def _dominant(z: np.ndarray) -> float | None:
+    from segpromp.segmentation.features import dominant_period
+
+    return dominant_period([z])
 
 
 #: the variants of ``_log_amplitude_descriptors`` and their floor
@@ -366,17 +388,18 @@ LOG_AMPLITUDES = {"log_amplitudes": "second_difference", "log_amplitudes_first_d
 FIT_SETTINGS = {
     "default": lambda x: {},
     "suss": lambda x: {"window": _suss(x)},
-    "fundamental": lambda x: {"window": _fundamental_window(x)},
-    "fundamental_line": lambda x: {"window": _fundamental_window(x, line_test=True)},
-    **{f"fundamental_stretch{m}": (lambda x, m=m: {"window": _fundamental_window(x, stretch=m)}) for m in (4, 8, 16)},
+    "dominant": lambda x: {"window": _period_window(x, _dominant)},
+    "fundamental": lambda x: {"window": _period_window(x, _whole_fundamental)},
+    "fundamental_line": lambda x: {"window": _period_window(x, functools.partial(_whole_fundamental, line_test=True))},
+    **{f"fundamental_stretch{m}": (lambda x, m=m: {"window": _period_window(x, functools.partial(_stretch_fundamental, stretch=m))}) for m in (4, 16)},
     "level_free": lambda x: {"level_free": True},
     "epochs_60": lambda x: {"epochs": 60},
     **{f"seed{k}": (lambda x, k=k: {"random_state": k}) for k in range(1, 5)},
 }
 #: the fits each refitting variant reads (every other variant reads the default fit)
-REFITS = {"suss_window": ("suss",), "fundamental_window": ("fundamental",), "epochs_60": ("epochs_60",),
+REFITS = {"suss_window": ("suss",), "dominant_window": ("dominant",), "fundamental_window": ("fundamental",), "epochs_60": ("epochs_60",),
           "fundamental_line_window": ("fundamental_line",),
-          **{f"fundamental_stretch{m}_window": (f"fundamental_stretch{m}",) for m in (4, 8, 16)},
+          **{f"fundamental_stretch{m}_window": (f"fundamental_stretch{m}",) for m in (4, 16)},
           "level_free": ("level_free",),
           "seed_medoid": ("default", "seed1", "seed2", "seed3", "seed4")}
 
@@ -1003,12 +1026,13 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
 
 def _descriptors_fundamental(f: dict[str, Any]) -> dict[str, Any]:
     """The stage-3 rows with a third block: the raw descriptors over the recording's fundamental period
-    (``_fundamental_window``), so that the states see both time scales; clustered again as the library clusters."""
+    read on the whole recording (``_whole_fundamental``), so that the states see both time scales; clustered again as
+    the library clusters."""
     from segpromp.segmentation.deep import _z_scored
     from segpromp.segmentation.features import local_descriptors
 
     x = np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)
-    fundamental = _fundamental_window(x)
+    fundamental = _period_window(x, _whole_fundamental)
     if fundamental is None or fundamental <= f["window"]:
         return f
     w0 = max(2, f["stride"])
@@ -1121,7 +1145,7 @@ def _raw_tested(f: dict[str, Any], test: str) -> np.ndarray:
 
 
 def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
-    if name in ("current", "suss_window", "fundamental_window", "fundamental_line_window", "fundamental_stretch4_window", "fundamental_stretch8_window", "fundamental_stretch16_window", "level_free", "epochs_60"):
+    if name in ("current", "suss_window", "dominant_window", "fundamental_window", "fundamental_line_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "level_free", "epochs_60"):
         return _current_path(f)
     if name == "soft_counts":
         return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "soft", _soft_counts(f))

@@ -150,6 +150,17 @@ def test_window_is_the_period_of_the_oscillation_and_lengths_follow_it() -> None
     assert (seg5.window_, seg5.stride_, seg5.min_duration_) == (seg.window_, seg.stride_, seg.min_duration_)
 
 
+def test_window_is_the_period_at_which_a_pattern_repeats() -> None:
+    """A 60-step pattern whose second harmonic is the stronger: the spectral peak is at 30 steps, but
+    a window of 30 would see half a pattern, so the window is the 60 steps at which it repeats."""
+    rng = np.random.default_rng(0)
+    t = np.arange(2400)
+    pattern = 0.6 * np.sin(2 * np.pi * t / 60) + np.sin(2 * np.pi * t / 30 + 1.0)
+    x = np.column_stack([pattern, np.roll(pattern, 7)]) + 0.2 * rng.standard_normal((t.size, 2))
+    seg = DeepSegmenter(random_state=0, **{**FAST, "window": None}).fit(x)
+    assert seg.window_ == pytest.approx(60, abs=1)
+
+
 def test_many_short_phases_of_a_long_recording_are_found() -> None:
     """40 phases of 150 steps: no fraction of the recording bounds their number (5 % of it would
     be 300 steps, twice a phase)."""

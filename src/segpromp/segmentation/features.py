@@ -103,12 +103,11 @@ def fundamental_period(recordings: list[np.ndarray], stretch: int | None = 8, mo
     than about two stretches, and a fundamental whose share of the autocorrelation clears two
     standard errors over a stretch, ``2 / sqrt(stretch k P)``; a weaker one is read only whole.
 
-    :class:`~segpromp.segmentation.deep.DeepSegmenter`'s window is the dominant period; give it
-    ``window=round(fundamental_period(...))`` for recordings of one repeated pattern (on the 40
-    TSSB series, 0.632 to 0.707 read whole and 0.663 on stretches over ``random_state`` 0-2; on
-    mixtures of activities read whole it lowers covering, synthetic_wide 0.735 to 0.723, where the
-    stretches leave the window as it was: ``benchmarks/segmentation_boundaries.py --seeds 0 1 2
-    --variants current fundamental_window fundamental_stretch8_window``).
+    :class:`~segpromp.segmentation.deep.DeepSegmenter`'s default window (since 2026-12-24, the
+    dominant period before): on the 40 TSSB series 0.622 to 0.652 over ``random_state`` 0-2, and
+    0.703 read whole, which on mixtures of activities lowers covering (synthetic_wide 0.746 to
+    0.736), where the stretches leave the window as it was (``benchmarks/segmentation_boundaries.py
+    --seeds 0 1 2 --variants current dominant_window fundamental_window``).
 
     Parameters
     ----------

@@ -3,9 +3,12 @@
 For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in four stages:
 
 1. **Windows** (:mod:`segpromp.segmentation.features`). Every channel is z-scored over all
-   recordings. The window ``w`` is the period of the strongest oscillation that stands out
-   from red noise (:func:`~segpromp.segmentation.features.dominant_period`), or the shortest
-   window, 8 steps, where there is none; windows are centred every ``s = round(w / 5)`` steps.
+   recordings. The window ``w`` is the period at which the motion repeats
+   (:func:`~segpromp.segmentation.features.fundamental_period`): the period of the strongest
+   oscillation that stands out from red noise, times the multiple at which the autocorrelation
+   repeats where that oscillation dominates (a pattern whose strongest harmonic is not its
+   first), or the shortest window, 8 steps, where there is no period; windows are centred every
+   ``s = round(w / 5)`` steps.
 2. **Networks** (:mod:`.networks`). The autoencoder with the manifold term of eq. (1) embeds
    every window; the bidirectional GRU reads the embeddings, and its hidden states
    ``[h→_t, h←_t]`` summarise the motion before and after each window.
@@ -43,7 +46,7 @@ from ..._validation import check_int, check_random_state, check_real
 from ...exceptions import ValidationError
 from ..base import BaseSegmenter
 from ..boundaries import change_point_cost, regime_paths
-from ..features import MIN_WINDOW, Windows, dominant_period, local_descriptors, standardised_block
+from ..features import MIN_WINDOW, Windows, fundamental_period, local_descriptors, standardised_block
 from . import networks
 from .networks import Training, manifold_penalty, torch_module
 
@@ -98,10 +101,9 @@ class DeepSegmenter(BaseSegmenter):
         exceeds the one of a drift without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``, and
         for several recordings the most states it finds on one recording's own windows.
     window : int, optional
-        Window length in steps; the dominant period (at least 8) when None. For a recording of
-        one repeated pattern whose strongest harmonic is not its first,
-        :func:`~segpromp.segmentation.features.fundamental_period` gives the period at which it
-        repeats (see the segmentation guide for when that helps).
+        Window length in steps; when None the period at which the motion repeats,
+        :func:`~segpromp.segmentation.features.fundamental_period` (at least 8; see the
+        segmentation guide).
     min_duration : int, optional
         Shortest phase in steps; one window when None.
     penalty : float
@@ -232,7 +234,7 @@ class DeepSegmenter(BaseSegmenter):
         if p["window"] is not None:
             window = p["window"]
         else:
-            period = dominant_period(scaled)
+            period = fundamental_period(scaled)
             window = MIN_WINDOW if period is None else max(MIN_WINDOW, int(round(period)))
             window = min(window, min(x.shape[0] for x in scaled) // 2)
         self.window_, self.stride_ = window, max(1, int(round(window / 5)))
