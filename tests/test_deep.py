@@ -161,6 +161,20 @@ def test_window_is_the_period_at_which_a_pattern_repeats() -> None:
     assert seg.window_ == pytest.approx(60, abs=1)
 
 
+def test_more_than_ten_recurring_states_are_found() -> None:
+    """Twelve holds, each visited twice: no fixed cap of ten states, as many as the graph can hold."""
+    from segpromp.segmentation.metrics import covering
+
+    rng = np.random.default_rng(0)
+    order = np.concatenate([rng.permutation(12), rng.permutation(12)])
+    angles = 2 * np.pi * order / 12
+    x = 3.0 * np.repeat(np.column_stack([np.cos(angles), np.sin(angles)]), 120, axis=0)
+    x += 0.02 * rng.standard_normal(x.shape)
+    seg = DeepSegmenter(random_state=0, **{**FAST, "window": None}).fit(x)
+    assert seg.spectral_info_["n_states"] == 12
+    assert covering(np.arange(120, x.shape[0], 120), seg.change_points_, x.shape[0]) > 0.95
+
+
 def test_many_short_phases_of_a_long_recording_are_found() -> None:
     """40 phases of 150 steps: no fraction of the recording bounds their number (5 % of it would
     be 300 steps, twice a phase)."""

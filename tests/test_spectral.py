@@ -38,6 +38,20 @@ def test_spectral_state_labels_separates_blobs_and_picks_k_by_eigengap():
     np.testing.assert_allclose(info["embedding"], v[:, :3] / np.linalg.norm(v[:, :3], axis=1, keepdims=True))
 
 
+def test_without_a_cap_the_eigengap_chooses_up_to_what_the_graph_can_hold():
+    """Fifteen blobs: a cap of ten states hides them; ``max_states=None`` allows ``m // (k + 1)``."""
+    rng = np.random.RandomState(0)
+    centres = 10.0 * np.column_stack([np.arange(15) % 5, np.arange(15) // 5])
+    h = np.concatenate([c + 0.3 * rng.normal(size=(40, 2)) for c in centres])
+    labels, info = spectral_state_labels(h, max_states=None, random_state=0, temporal=False)
+    assert info["n_states"] == 15 and info["eigenvalues"].size == 600 // (info["n_neighbors"] + 1) + 1
+    assert sp.metrics.adjusted_rand(np.repeat(np.arange(15), 40), labels) == 1.0
+    assert spectral_state_labels(h, random_state=0, temporal=False)[1]["n_states"] <= 10  # the default cap
+    # a small graph holds few states: 30 rows with 10 neighbours each hold two
+    small = spectral_state_labels(h[:: 20], max_states=None, random_state=0, temporal=False)[1]
+    assert small["eigenvalues"].size == 30 // (small["n_neighbors"] + 1) + 1
+
+
 def test_local_scaling_uses_each_rows_kth_neighbour_distance():
     """Zelnik-Manor & Perona: blobs of spreads 100x apart are still separated, σ_i from the k-th neighbour."""
     from sklearn.neighbors import NearestNeighbors

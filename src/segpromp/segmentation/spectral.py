@@ -49,7 +49,7 @@ def spectral_state_labels(
     sigma: float | str | None = None,
     n_neighbors: int | None = None,
     random_state: Any = None,
-    max_states: int = 10,
+    max_states: int | None = 10,
     max_landmarks: int = 1500,
     temporal: bool = True,
     exclusion: int = 0,
@@ -90,8 +90,10 @@ def spectral_state_labels(
         (``O(log m)`` neighbours keep a random geometric graph connected).
     random_state : None, int or RandomState
         Seed of k-means.
-    max_states : int
-        Largest number of states the eigengap may choose.
+    max_states : int or None
+        Largest number of states the eigengap may choose. None: as many as the graph can hold,
+        ``m // (k + 1)`` for ``m`` landmarks and ``k`` neighbours (a state of a kNN graph holds
+        each of its rows and their ``k`` neighbours; a smaller one is not a cluster of the graph).
     max_landmarks : int
         Most steps the graph is built on.
     temporal : bool
@@ -114,7 +116,8 @@ def spectral_state_labels(
     n_steps = h.shape[0]
     if n_steps < 2:
         raise ValidationError(f"features must have at least 2 rows (time steps), got shape {h.shape}")
-    max_states = check_int(max_states, "max_states", minimum=1)
+    if max_states is not None:
+        max_states = check_int(max_states, "max_states", minimum=1)
     max_landmarks = check_int(max_landmarks, "max_landmarks", minimum=2)
     exclusion = check_int(exclusion, "exclusion", minimum=0)
     rng = check_random_state(random_state)
@@ -129,6 +132,8 @@ def spectral_state_labels(
     else:
         k = check_int(n_neighbors, "n_neighbors", minimum=1)
     k = min(k, m - 1)
+    if max_states is None:
+        max_states = max(1, m // (k + 1))
 
     if k < 1 or np.ptp(hl, axis=0).max() == 0.0:
         # all landmarks identical: one state

@@ -18,7 +18,8 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    above each channel's noise ``ν``), each block scaled to a total variance of 1, are clustered
    on a Gaussian-affinity kNN graph; the number of states is where the relative eigengap of the
    normalised Laplacian most exceeds the one of a drift without states,
-   ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``. All recordings are clustered together, so a
+   ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``, over every ``K`` that the graph can hold
+   (``m // (k + 1)`` for ``m`` landmarks of ``k`` neighbours). All recordings are clustered together, so a
    state means the same in each; their number is the most that this eigengap finds on one
    recording's own rows (on the rows of all, what only tells the recordings apart would count).
 4. **Boundaries** (:mod:`segpromp.segmentation.boundaries`). One criterion decides which
@@ -53,7 +54,6 @@ from .networks import Training, manifold_penalty, torch_module
 __all__ = ["DeepSegmenter", "manifold_penalty"]
 
 _LANDMARKS = 800  # most windows the spectral graph is built on (evenly spaced in time)
-_MAX_STATES = 10  # most states the eigengap may choose
 
 
 def _boolean(value: Any, name: str) -> bool:
@@ -98,8 +98,9 @@ class DeepSegmenter(BaseSegmenter):
     n_states : int, optional
         Number of states to cluster into (an upper bound on ``n_states_``, see
         :class:`~segpromp.segmentation.base.BaseSegmenter`); chosen when None where the eigengap most
-        exceeds the one of a drift without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``, and
-        for several recordings the most states it finds on one recording's own windows.
+        exceeds the one of a drift without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``, up to
+        as many states as the kNN graph can hold, and for several recordings the most states it
+        finds on one recording's own windows.
     window : int, optional
         Window length in steps; when None the period at which the motion repeats,
         :func:`~segpromp.segmentation.features.fundamental_period` (at least 8; see the
@@ -334,7 +335,8 @@ def cluster_states(features: np.ndarray, n_states: int | None, random_state: int
     """
     from ..spectral import spectral_state_labels
 
-    cluster = dict(random_state=random_state, max_landmarks=_LANDMARKS, max_states=_MAX_STATES, **graph)
+    # the eigengap may choose as many states as the graph can hold (max_states=None)
+    cluster = dict(random_state=random_state, max_landmarks=_LANDMARKS, max_states=None, **graph)
     labels, info = spectral_state_labels(features, n_states=n_states, **cluster)
     if n_states is None:
         chosen = _chain_corrected_eigengap(info["eigenvalues"])
@@ -348,7 +350,7 @@ def state_count(features: np.ndarray) -> int:
     from ..spectral import spectral_state_labels
 
     # one state asks for the eigenvalues without the k-means, which they do not depend on
-    _, info = spectral_state_labels(features, n_states=1, max_landmarks=_LANDMARKS, max_states=_MAX_STATES)
+    _, info = spectral_state_labels(features, n_states=1, max_landmarks=_LANDMARKS, max_states=None)
     return _chain_corrected_eigengap(info["eigenvalues"])
 
 
