@@ -47,6 +47,9 @@ def test_without_a_cap_the_eigengap_chooses_up_to_what_the_graph_can_hold():
     assert info["n_states"] == 15 and info["eigenvalues"].size == 600 // (info["n_neighbors"] + 1) + 1
     assert sp.metrics.adjusted_rand(np.repeat(np.arange(15), 40), labels) == 1.0
     assert spectral_state_labels(h, random_state=0, temporal=False)[1]["n_states"] <= 10  # the default cap
+    # a number of states given above the cap is clustered on as many eigenvectors
+    given, info = spectral_state_labels(h, n_states=15, random_state=0, temporal=False)
+    assert info["embedding"].shape == (600, 15) and sp.metrics.adjusted_rand(np.repeat(np.arange(15), 40), given) == 1.0
     # a small graph holds few states: 30 rows with 10 neighbours each hold two
     small = spectral_state_labels(h[:: 20], max_states=None, random_state=0, temporal=False)[1]
     assert small["eigenvalues"].size == 30 // (small["n_neighbors"] + 1) + 1

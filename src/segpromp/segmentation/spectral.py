@@ -184,7 +184,9 @@ def spectral_state_labels(
     d_inv_sqrt = 1.0 / np.sqrt(np.maximum(degree, np.finfo(float).tiny))
     # L_sym = I - D^{-1/2} W D^{-1/2}; its smallest eigenvectors are the largest of A
     A = sparse.diags(d_inv_sqrt) @ W @ sparse.diags(d_inv_sqrt)
-    n_eig = min(m - 1, max_states + 1)  # eigsh needs fewer eigenpairs than landmarks
+    # a given number of states needs its own eigenvectors, however few the eigengap may choose;
+    # eigsh needs fewer eigenpairs than landmarks
+    n_eig = min(m - 1, max(max_states, n_states or 0) + 1)
     if m <= 200 or (not temporal and m <= 1000):
         # dense and exact: Lanczos (below) can miss repeated eigenvalues of a disconnected
         # graph (the temporal links keep the graph connected)
