@@ -28,7 +28,9 @@ is kept, and each variant below replaces only what turns them into change points
 * ``relative_eigengap``: the library's number of states until 2026-12-21, ``argmax_K λ_{K+1} / λ_K``,
   with k-means seeded 0 like the other state-count variants;
 * ``chain_corrected_eigengap``: the library's number of states since 2026-12-21, recomputed here with
-  k-means seeded 0 (``current`` uses the fit's own seed): the relative gap over the one of a drifting trajectory without
+  k-means seeded 0 (``current`` uses the fit's own seed) and at most ten states (the library's cap until
+  2026-12-24, when it began to search every number the graph can hold; the other spectrum-based
+  variants, which read ``_spectrum``, stop at ten too): the relative gap over the one of a drifting trajectory without
   states, whose graph is a chain: ``λ_k ∝ (k − 1)²``, so ``λ_{K+1} / λ_K = (K / (K − 1))²`` (4 at two
   states) with no state in the data (the JSON's ``chain_null_check``: the ratios of a 30-D Brownian
   trajectory's graph, next to the chain's); then the current path;
