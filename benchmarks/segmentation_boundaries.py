@@ -62,6 +62,9 @@ is kept, and each variant below replaces only what turns them into change points
   Walther 2005): the windows split into alternating blocks of one phase's length, each half
   clustered, and a state of one half kept together by the other's clustering (nearest window)
   in at least 80 % of its pairs, both ways on average; then the current path;
+* ``kmeans_states_20``, ``kmeans_states_40``: the stage-3 rows cut into 20 or 40 micro-states by k-means
+  instead of the eq. (2) clustering, then the current path (its phases, distributions over the states,
+  then tell textures apart by finer states; a drift crosses more of them);
 * ``micro_states_occupancy``: ten states, then the occupancy code above (a regime is a
   distribution over many small states, as in bag-of-states segmentation);
 * ``learned_only``, ``embedding_only``, ``embedding_and_descriptors``: the states clustered
@@ -229,7 +232,7 @@ from segpromp.segmentation.metrics import adjusted_rand, covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
 VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigengap", "recursive_chain_split", "power_law_eigengap", "self_tuning_rotation", "state_count_medoid", "penalty_x3", "free_means_chi2", "occupancy", "states_4", "states_10", "edges_scored", "suss_window",
-            "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy",
+            "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy", "kmeans_states_20", "kmeans_states_40",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
@@ -1235,6 +1238,11 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return state_path.majority_regimes([np.asarray(f["labels"], dtype=np.intp)], 0.5 * f["horizon"])[0]
     if name == "regime_mixture":
         return _regime_mixture(f)
+    if name in ("kmeans_states_20", "kmeans_states_40"):
+        from sklearn.cluster import MiniBatchKMeans
+
+        k = int(name.rsplit("_", 1)[1])
+        return _path(f, MiniBatchKMeans(k, random_state=0, n_init=3, batch_size=2048).fit_predict(f["features"]))
     if name == "micro_states_occupancy":
         return _occupancy(dict(f, labels=cluster_states(f["features"], 10, 0)[0]))
     raise ValueError(name)
