@@ -179,6 +179,10 @@ is kept, and each variant below replaces only what turns them into change points
   stands out from red noise (``_whole_fundamental(line_test=True)``), the dominant period elsewhere;
 * ``fundamental_stretch4_window``, ``fundamental_stretch16_window``: the library's window with the multiple
   read on stretches of four or sixteen fundamentals instead of eight (how much the length matters);
+* ``aligned_windows``: DeepSegmenter refitted with its autoencoder reading each window's Fourier coefficients
+  aligned in time by each channel's first harmonic, ``X_k e^{-i k φ_1}``, instead of their magnitudes
+  (``_AlignedWindows``: as shift-invariant, but the harmonics' relative phases, the pattern's shape, kept), then
+  the current path;
 * ``level_free``: DeepSegmenter refitted with no level anywhere (neither the autoencoder's windows'
   mean level nor the raw descriptors' local level and amplitude): a state is a kind of motion
   wherever it happens, then the current path.
@@ -236,7 +240,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
+            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
@@ -279,10 +283,44 @@ class _LevelFree(_Recording):
         return self.state_features_
 
 
+class _AlignedWindows:
+    """A recording's autoencoder windows with the spectrum's phases kept, aligned in time by each channel's
+    first harmonic: the coefficients ``X_k e^{-i k φ_1}`` (real and imaginary parts) in place of ``|X_k|``.
+    Like the magnitudes they do not depend on where in its cycle a window of one period starts; unlike them
+    they keep the harmonics' relative phases, i.e. the shape of the pattern."""
+
+    def __init__(self, windows: Any) -> None:
+        self.windows = windows
+
+    def __len__(self) -> int:
+        return len(self.windows)
+
+    def get(self, rows: np.ndarray) -> np.ndarray:
+        w = self.windows
+        idx = np.clip(w.centres[rows][:, None] + w.offsets[None, :], 0, w.smooth.shape[0] - 1)
+        win = w.smooth[idx]
+        level = win.mean(axis=1)
+        ramp = np.linspace(-1.0, 1.0, win.shape[1])
+        slope = np.einsum("l,nld->nd", ramp, win) / np.sum(ramp**2)
+        detr = win - level[:, None] - slope[:, None] * ramp[None, :, None]
+        spectrum = np.fft.rfft(detr, axis=1)[:, 1:] / win.shape[1]
+        harmonic = np.arange(1, spectrum.shape[1] + 1)[None, :, None]
+        aligned = spectrum * np.exp(-1j * harmonic * np.angle(spectrum[:, :1, :]))
+        n = len(rows)
+        return np.concatenate([level, slope, aligned.real.reshape(n, -1), aligned.imag[:, 1:].reshape(n, -1)], axis=1).astype(np.float32)
+
+
+class _Aligned(_Recording):
+    """``_Recording`` whose autoencoder reads ``_AlignedWindows``."""
+
+    def _windows(self, scaled, p):  # type: ignore[no-untyped-def]
+        return [_AlignedWindows(w) for w in super()._windows(scaled, p)]
+
+
 def _fit(args: tuple[np.ndarray, dict[str, Any]]) -> dict[str, Any]:
     x, settings = args
     settings = dict(settings)
-    model = _LevelFree if settings.pop("level_free", False) else _Recording
+    model = _LevelFree if settings.pop("level_free", False) else _Aligned if settings.pop("aligned", False) else _Recording
     seg = model(**{"verbose": False, **settings}).fit(x)
     return {"features": seg.state_features_, "labels": seg.window_states_, "window": seg.window_, "stride": seg.stride_, "horizon": seg._horizon(),
             "n_learned": seg.hidden_states_.shape[1],
@@ -398,6 +436,7 @@ FIT_SETTINGS = {
     "fundamental_line": lambda x: {"window": _period_window(x, functools.partial(_whole_fundamental, line_test=True))},
     **{f"fundamental_stretch{m}": (lambda x, m=m: {"window": _period_window(x, functools.partial(_stretch_fundamental, stretch=m))}) for m in (4, 16)},
     "level_free": lambda x: {"level_free": True},
+    "aligned": lambda x: {"aligned": True},
     "epochs_60": lambda x: {"epochs": 60},
     **{f"seed{k}": (lambda x, k=k: {"random_state": k}) for k in range(1, 5)},
 }
@@ -406,6 +445,7 @@ REFITS = {"suss_window": ("suss",), "dominant_window": ("dominant",), "fundament
           "fundamental_line_window": ("fundamental_line",),
           **{f"fundamental_stretch{m}_window": (f"fundamental_stretch{m}",) for m in (4, 16)},
           "level_free": ("level_free",),
+          "aligned_windows": ("aligned",),
           "seed_medoid": ("default", "seed1", "seed2", "seed3", "seed4")}
 
 
@@ -1150,7 +1190,7 @@ def _raw_tested(f: dict[str, Any], test: str) -> np.ndarray:
 
 
 def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
-    if name in ("current", "suss_window", "dominant_window", "fundamental_window", "fundamental_line_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "level_free", "epochs_60"):
+    if name in ("current", "suss_window", "dominant_window", "fundamental_window", "fundamental_line_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "level_free", "aligned_windows", "epochs_60"):
         return _current_path(f)
     if name == "soft_counts":
         return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "soft", _soft_counts(f))
