@@ -104,10 +104,12 @@ def fundamental_period(recordings: list[np.ndarray], stretch: int | None = 8, mo
     standard errors over a stretch, ``2 / sqrt(stretch k P)``; a weaker one is read only whole.
 
     :class:`~segpromp.segmentation.deep.DeepSegmenter`'s default window (since 2026-12-24, the
-    dominant period before): on the 40 TSSB series 0.622 to 0.652 over ``random_state`` 0-2, and
-    0.703 read whole, which on mixtures of activities lowers covering (synthetic_wide 0.746 to
-    0.736), where the stretches leave the window as it was (``benchmarks/segmentation_boundaries.py
-    --seeds 0 1 2 --variants current dominant_window fundamental_window``).
+    dominant period before): on the 40 TSSB series 0.622 to 0.652 over ``random_state`` 0-2 with at
+    most ten states, 0.654 to 0.684 with as many as the graph holds. Read whole it gives 0.729
+    there, but on mixtures of activities it can choose a common multiple of their periods, too long
+    for the fast ones (synthetic_wide 0.761 to 0.749), where the stretches leave the window as it
+    was (``benchmarks/segmentation_boundaries.py --seeds 0 1 2 --variants current dominant_window
+    fundamental_window``).
 
     Parameters
     ----------
