@@ -231,7 +231,7 @@ import regime_codes
 import state_path
 from segpromp.segmentation import boundaries
 from segpromp.segmentation.deep import _eigengap_scores, cluster_states
-from segpromp.segmentation.features import standardised_block
+from segpromp.segmentation.features import dominant_period, fundamental_period, standardised_block
 from segpromp.segmentation.metrics import adjusted_rand, covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
@@ -296,14 +296,8 @@ class _AlignedWindows:
         return len(self.windows)
 
     def get(self, rows: np.ndarray) -> np.ndarray:
-        w = self.windows
-        idx = np.clip(w.centres[rows][:, None] + w.offsets[None, :], 0, w.smooth.shape[0] - 1)
-        win = w.smooth[idx]
-        level = win.mean(axis=1)
-        ramp = np.linspace(-1.0, 1.0, win.shape[1])
-        slope = np.einsum("l,nld->nd", ramp, win) / np.sum(ramp**2)
-        detr = win - level[:, None] - slope[:, None] * ramp[None, :, None]
-        spectrum = np.fft.rfft(detr, axis=1)[:, 1:] / win.shape[1]
+        level, slope, detr = self.windows.parts(rows)
+        spectrum = np.fft.rfft(detr, axis=1)[:, 1:] / detr.shape[1]
         harmonic = np.arange(1, spectrum.shape[1] + 1)[None, :, None]
         aligned = spectrum * np.exp(-1j * harmonic * np.angle(spectrum[:, :1, :]))
         n = len(rows)
@@ -379,7 +373,7 @@ def _period_window(x: np.ndarray, period_of: Any) -> int | None:
     on stretches of eight fundamentals; None where the two windows are the same, so that such a recording
     shares the default fit."""
     from segpromp.segmentation.deep import _z_scored
-    from segpromp.segmentation.features import MIN_WINDOW, fundamental_period
+    from segpromp.segmentation.features import MIN_WINDOW
 
     z = _z_scored([np.asarray(x, dtype=np.float64).reshape(len(x), -1)])[0]
 
@@ -398,7 +392,7 @@ def _whole_fundamental(z: np.ndarray, line_test: bool = False) -> float | None:
     peaks at a common multiple of them, has none."""
     from scipy.stats import chi2
 
-    from segpromp.segmentation.features import _red_noise_ratio, dominant_period, fundamental_period
+    from segpromp.segmentation.features import _red_noise_ratio
 
     fundamental = fundamental_period([z], stretch=None)
     if line_test and fundamental is not None:
@@ -407,18 +401,6 @@ def _whole_fundamental(z: np.ndarray, line_test: bool = False) -> float | None:
         if test.ratio[line] <= chi2.isf(0.01 / 10, test.dof) / test.dof:
             return dominant_period([z])
     return fundamental
-
-
-def _stretch_fundamental(z: np.ndarray, stretch: int) -> float | None:
-    from segpromp.segmentation.features import fundamental_period
-
-    return fundamental_period([z], stretch=stretch)
-
-
-def _dominant(z: np.ndarray) -> float | None:
-    from segpromp.segmentation.features import dominant_period
-
-    return dominant_period([z])
 
 
 #: the variants of ``_log_amplitude_descriptors`` and their floor
@@ -431,10 +413,10 @@ LOG_AMPLITUDES = {"log_amplitudes": "second_difference", "log_amplitudes_first_d
 FIT_SETTINGS = {
     "default": lambda x: {},
     "suss": lambda x: {"window": _suss(x)},
-    "dominant": lambda x: {"window": _period_window(x, _dominant)},
+    "dominant": lambda x: {"window": _period_window(x, lambda z: dominant_period([z]))},
     "fundamental": lambda x: {"window": _period_window(x, _whole_fundamental)},
     "fundamental_line": lambda x: {"window": _period_window(x, functools.partial(_whole_fundamental, line_test=True))},
-    **{f"fundamental_stretch{m}": (lambda x, m=m: {"window": _period_window(x, functools.partial(_stretch_fundamental, stretch=m))}) for m in (4, 16)},
+    **{f"fundamental_stretch{m}": (lambda x, m=m: {"window": _period_window(x, lambda z: fundamental_period([z], stretch=m))}) for m in (4, 16)},
     "level_free": lambda x: {"level_free": True},
     "aligned": lambda x: {"aligned": True},
     "epochs_60": lambda x: {"epochs": 60},
@@ -891,8 +873,6 @@ def _state_path(f: dict[str, Any]) -> np.ndarray:
 
 
 def _feature_period(f: dict[str, Any]) -> np.ndarray:
-    from segpromp.segmentation.features import dominant_period
-
     x, h = f["features"], int(f["horizon"])
     period = dominant_period([x])
     if period is None or period <= h:

@@ -368,13 +368,18 @@ class Windows:
     def __len__(self) -> int:
         return self.centres.size
 
-    def get(self, rows: np.ndarray) -> np.ndarray:
-        """Windows ``rows`` (indices into ``centres``) as an ``(len(rows), L·D)`` float32 array."""
+    def parts(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Windows ``rows`` (indices into ``centres``) as their mean level and slope ``(n, D)`` and what
+        remains after removing that line ``(n, L, D)``."""
         idx = np.clip(self.centres[rows][:, None] + self.offsets[None, :], 0, self.smooth.shape[0] - 1)
         win = self.smooth[idx]  # (n, L, D)
         level = win.mean(axis=1)
         ramp = np.linspace(-1.0, 1.0, win.shape[1])
         slope = np.einsum("l,nld->nd", ramp, win) / np.sum(ramp**2)
-        detr = win - level[:, None] - slope[:, None] * ramp[None, :, None]
-        mag = np.abs(np.fft.rfft(detr, axis=1))[:, 1:] / win.shape[1]
+        return level, slope, win - level[:, None] - slope[:, None] * ramp[None, :, None]
+
+    def get(self, rows: np.ndarray) -> np.ndarray:
+        """Windows ``rows`` (indices into ``centres``) as an ``(len(rows), L·D)`` float32 array."""
+        level, slope, detr = self.parts(rows)
+        mag = np.abs(np.fft.rfft(detr, axis=1))[:, 1:] / detr.shape[1]
         return np.concatenate([level, slope, mag.reshape(len(rows), -1)], axis=1).astype(np.float32)

@@ -290,7 +290,7 @@ class DeepSegmenter(BaseSegmenter):
         return self.window_states_
 
     @staticmethod
-    def _joint_state_count(counts: list[int]) -> int | None:
+    def _joint_state_count(counts: list[int]) -> int:
         """The number of states of recordings fitted together, from each one's own: the most (each
         recording's states are states of the whole, and demonstrations need not each show every state)."""
         return max(counts)
