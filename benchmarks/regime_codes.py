@@ -10,6 +10,11 @@ naming by type (``_regime_bounds``, ``_regime_types``) run over other per-row *s
   (one KT code per row of the transition matrix): a phase is a first-order Markov chain over
   the states rather than independent draws.
 
+And one code over other data than the states, :func:`neighbour_regime_path`: every row also emits
+the time of its nearest row in feature space among those whose windows share no sample with its
+own (a matrix profile's nearest neighbour, ClaSP's and FLOSS's self-supervised signal), coded
+with the states (see there).
+
 Change points stay at the clustering's state switches, every phase at least ``min_length`` rows;
 a regime whose symbols are all one is named as that symbol's type to start with, as in the library.
 """
@@ -55,3 +60,69 @@ def regime_path(states: np.ndarray, tau: float, min_length: int, kind: str, soft
     starts, stops, cumulative = boundaries._regime_bounds(states, n_states, tau, beta, min_length, rows, code, regret)
     types = boundaries._regime_types((cumulative[stops] - cumulative[starts]) / tau, n_states, code)
     return np.repeat(types, stops - starts)
+
+
+def nearest_rows(features: np.ndarray, exclusion: int) -> np.ndarray:
+    """Each row's nearest row in feature space (Euclidean) among those at least ``exclusion`` rows away in time."""
+    from sklearn.neighbors import NearestNeighbors
+
+    n = features.shape[0]
+    k = min(n, 2 * exclusion + 3)
+    found = NearestNeighbors(n_neighbors=k).fit(features).kneighbors(features, return_distance=False)
+    far = np.abs(found - np.arange(n)[:, None]) >= exclusion
+    nearest = found[np.arange(n), np.argmax(far, axis=1)]
+    for i in np.flatnonzero(~far.any(axis=1)):  # every one of the k within the exclusion zone: search all
+        distance = np.linalg.norm(features - features[i], axis=1)
+        distance[np.abs(np.arange(n) - i) < exclusion] = np.inf
+        nearest[i] = int(np.argmin(distance))
+    return nearest
+
+
+def neighbour_regime_path(states: np.ndarray, features: np.ndarray, tau: float, min_length: int, exclusion: int) -> np.ndarray:
+    """One recording's phases of least description length of its states *and* its rows' nearest neighbours, each its own label.
+
+    A phase ``[a, b)`` of ``L`` rows codes its states as the library does (KT of their counts over
+    ``τ``), and each row's nearest row (:func:`nearest_rows`) as: inside the phase or not (a KT code
+    of the two counts), then its position, uniform over the phase's ``L`` rows or over the other
+    ``n − L`` (all over ``τ``, as the states). Where a phase's rows resemble each other more than
+    the rest, their neighbours fall inside and a boundary saves ``log(n / L)`` nats per row: the
+    signal that ClaSP tests split by split, here in the same description length as the states.
+    The search is exact, over the state switches, without pruning (``O(S n)`` for ``S`` switches).
+    """
+    states = np.asarray(states, dtype=np.intp)
+    n, n_states = states.size, int(states.max()) + 1
+    nearest = nearest_rows(features, exclusion)
+    cumulative = np.concatenate([np.zeros((1, n_states)), np.cumsum(np.eye(n_states)[states], axis=0)])
+    bounds = np.concatenate([[0], np.flatnonzero(states[1:] != states[:-1]) + 1, [n]])
+    beta = boundaries.change_point_cost(n, tau)
+    # a pair (row, its neighbour) is inside [a, b) iff a <= min and max < b: count pairs by min, added as b passes max
+    low, high = np.minimum(np.arange(n), nearest), np.maximum(np.arange(n), nearest)
+    order = np.argsort(high, kind="stable")
+    by_low, added = np.zeros(n + 1), 0
+    best = np.full(bounds.size, np.inf)
+    best[0] = -beta
+    first = np.zeros(bounds.size, dtype=np.intp)
+    for j in range(1, bounds.size):
+        b = bounds[j]
+        while added < n and high[order[added]] < b:
+            by_low[low[order[added]]] += 1
+            added += 1
+        allowed = np.flatnonzero(b - bounds[:j] >= min(min_length, n))
+        if allowed.size == 0:
+            continue
+        a = bounds[allowed]
+        size = (b - a).astype(float)
+        inside = np.cumsum(by_low[::-1])[::-1][a]
+        outside = size - inside
+        neighbours = boundaries._kt_code_length(np.stack([inside, outside], axis=-1) / tau)
+        neighbours += (inside * np.log(size) + outside * np.log(np.maximum(n - size, 1.0))) / tau
+        fitted = best[allowed] + boundaries._kt_code_length((cumulative[b] - cumulative[a]) / tau) + neighbours
+        i = int(np.argmin(fitted))
+        best[j], first[j] = fitted[i] + beta, allowed[i]
+    stops, j = [], bounds.size - 1
+    while j > 0:
+        stops.append(j)
+        j = first[j]
+    stops = bounds[np.array(stops[::-1])]
+    # every phase its own name: types of the states' counts would pool the phases that differ only in their neighbours
+    return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))

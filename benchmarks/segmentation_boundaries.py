@@ -170,6 +170,12 @@ is kept, and each variant below replaces only what turns them into change points
   (``regime_codes.py``);
 * ``markov_regimes``: ``current`` with every phase a first-order Markov chain over the states (one KT
   code per previous state) instead of independent draws (``regime_codes.py``);
+* ``neighbour_code``, ``neighbour_code_2h``: ``current`` with a second stream in the same description
+  length: every window's nearest window in feature space among those that share no sample with it
+  (``h`` rows away or more; ``2 h`` for ``neighbour_code_2h``), coded as inside its phase or not and then
+  uniformly over the phase or the rest (``regime_codes.neighbour_regime_path``): ClaSP's self-supervised
+  signal, which tells apart phases whose windows visit the same states in the same shares; every phase
+  its own name (types of the state counts would pool again the phases that differ only in their neighbours);
 * ``raw_line_test``, ``raw_likelihood_test``: the current path, then every change point kept only where
   splitting the raw (z-scored) recording there is significant at ``0.01 / T``, on the stretch of two
   windows either side: the F-test of one line per channel against two (``spectral.prune_boundaries``),
@@ -190,7 +196,7 @@ is kept, and each variant below replaces only what turns them into change points
 ``--seeds 0 1 2`` fits every recording once per ``random_state`` (each variant reads the fits of
 its own settings at that seed; ``seed_medoid``'s fits fix their own seeds) and reports each
 suite's mean covering over the seeds (the change points found and true summed over them), the
-per-seed figures in the JSON's ``by_seed``; the leave-one-suite-out choice is made on the means.
+per-seed figures (and each recording's covering) in the JSON's ``by_seed``; the leave-one-suite-out choice is made on the means.
 
 Prints one JSON document and a Markdown table (covering, found/true change points per suite). The
 JSON's ``leave_one_suite_out`` (and the table's last line) chooses, for each suite left out in turn,
@@ -240,7 +246,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "raw_line_test", "raw_likelihood_test",
+            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
@@ -1174,6 +1180,9 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return _current_path(f)
     if name == "soft_counts":
         return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "soft", _soft_counts(f))
+    if name in ("neighbour_code", "neighbour_code_2h"):
+        exclusion = _min_run(f) * (2 if name == "neighbour_code_2h" else 1)
+        return regime_codes.neighbour_regime_path(f["labels"], f["features"], 0.5 * f["horizon"], _min_run(f), exclusion)
     if name == "markov_regimes":
         return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "markov")
     if name in ("relative_eigengap", "chain_corrected_eigengap", "power_law_eigengap"):
@@ -1394,13 +1403,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                         counts["lambda_1_to_3"].append([round(float(v), 5) for v in _spectrum(f)[1:4]])
                 else:
                     found = _found(variant, read, suite, name, truth)
-                entry = per_suite.setdefault(suite, {"covering": 0.0, "n": 0, "found": 0, "true": 0})
-                entry["covering"] += covering(truth, found, x.shape[0])
+                entry = per_suite.setdefault(suite, {"covering": 0.0, "n": 0, "found": 0, "true": 0, "per_recording": {}})
+                score = covering(truth, found, x.shape[0])
+                entry["per_recording"][name] = round(score, 4)
+                entry["covering"] += score
                 entry["n"] += 1
                 entry["found"] += int(found.size)
                 entry["true"] += int(np.size(truth))
             for s, e in per_suite.items():
-                by_seed[variant].setdefault(s, []).append({"covering": e["covering"] / e["n"], "found": e["found"], "true": e["true"]})
+                by_seed[variant].setdefault(s, []).append({"covering": e["covering"] / e["n"], "found": e["found"], "true": e["true"], "per_recording": e["per_recording"]})
             print(f"[boundaries bench] {variant} done (random_state={seed})", file=sys.stderr)
     # each suite's mean over the seeds (found / true summed over them)
     results: dict[str, Any] = {
