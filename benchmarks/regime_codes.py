@@ -12,8 +12,8 @@ naming by type (``_regime_bounds``, ``_regime_types``) run over other per-row *s
 
 And one code over other data than the states, :func:`neighbour_regime_path`: every row also emits
 the time of its nearest row in feature space among those whose windows share no sample with its
-own (a matrix profile's nearest neighbour, ClaSP's and FLOSS's self-supervised signal), coded
-with the states (see there).
+own (``boundaries.nearest_rows``), coded with the states, positions uniform inside a phase (see there;
+the library's ``nearest_windows`` codes them as exchangeable or local, whichever is shorter).
 
 Change points stay at the clustering's state switches, every phase at least ``min_length`` rows;
 a regime whose symbols are all one is named as that symbol's type to start with, as in the library.
@@ -62,27 +62,11 @@ def regime_path(states: np.ndarray, tau: float, min_length: int, kind: str, soft
     return np.repeat(types, stops - starts)
 
 
-def nearest_rows(features: np.ndarray, exclusion: int) -> np.ndarray:
-    """Each row's nearest row in feature space (Euclidean) among those at least ``exclusion`` rows away in time."""
-    from sklearn.neighbors import NearestNeighbors
-
-    n = features.shape[0]
-    k = min(n, 2 * exclusion + 3)
-    found = NearestNeighbors(n_neighbors=k).fit(features).kneighbors(features, return_distance=False)
-    far = np.abs(found - np.arange(n)[:, None]) >= exclusion
-    nearest = found[np.arange(n), np.argmax(far, axis=1)]
-    for i in np.flatnonzero(~far.any(axis=1)):  # every one of the k within the exclusion zone: search all
-        distance = np.linalg.norm(features - features[i], axis=1)
-        distance[np.abs(np.arange(n) - i) < exclusion] = np.inf
-        nearest[i] = int(np.argmin(distance))
-    return nearest
-
-
 def neighbour_regime_path(states: np.ndarray, features: np.ndarray, tau: float, min_length: int, exclusion: int) -> np.ndarray:
     """One recording's phases of least description length of its states *and* its rows' nearest neighbours, each its own label.
 
     A phase ``[a, b)`` of ``L`` rows codes its states as the library does (KT of their counts over
-    ``τ``), and each row's nearest row (:func:`nearest_rows`) as: inside the phase or not (a KT code
+    ``τ``), and each row's nearest row (``boundaries.nearest_rows``) as: inside the phase or not (a KT code
     of the two counts), then its position, uniform over the phase's ``L`` rows or over the other
     ``n − L`` (all over ``τ``, as the states). Where a phase's rows resemble each other more than
     the rest, their neighbours fall inside and a boundary saves ``log(n / L)`` nats per row: the
@@ -91,7 +75,7 @@ def neighbour_regime_path(states: np.ndarray, features: np.ndarray, tau: float, 
     """
     states = np.asarray(states, dtype=np.intp)
     n, n_states = states.size, int(states.max()) + 1
-    nearest = nearest_rows(features, exclusion)
+    nearest = boundaries.nearest_rows(features, exclusion)
     cumulative = np.concatenate([np.zeros((1, n_states)), np.cumsum(np.eye(n_states)[states], axis=0)])
     bounds = np.concatenate([[0], np.flatnonzero(states[1:] != states[:-1]) + 1, [n]])
     beta = boundaries.change_point_cost(n, tau)

@@ -8,6 +8,10 @@ is kept, and each variant below replaces only what turns them into change points
   of least description length, each a distribution over the states (Krichevsky–Trofimov code, one
   draw per ``τ = h / 2`` windows, ``log(n / τ)`` per change point, every phase at least one window),
   named by type (``boundaries.regime_paths``);
+* ``nearest_windows``: ``current`` with each window's nearest window (in the clustered features, at least
+  one window away) in the same description length, inside its phase or not, its position coded as
+  exchangeable or local, whichever is shorter, neighbouring phases kept apart in their names
+  (``DeepSegmenter(nearest_windows=True)``; the grating demos fitted at once are scored with it too);
 * ``previous_stage``: the library's stage until 2026-12-23 (``state_path.py``): first the state path of
   minimum description length (each state a Gaussian over the features, ``τ = 2 h``, a change point
   ``log(n / τ) + log(K − 1)``, the windows within half a window of either end, which read padding,
@@ -246,7 +250,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "raw_line_test", "raw_likelihood_test",
+            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
@@ -459,11 +463,14 @@ def _min_run(f: dict[str, Any]) -> int:
     return max(1, math.ceil(f["window"] / f["stride"]))
 
 
-def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, tau: float | None = None) -> np.ndarray:
+def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, tau: float | None = None, nearest: bool = False) -> np.ndarray:
     """The library's boundary stage over ``labels``: the phases of least description length, named by type
-    (``tau``: rows per state draw, the library's ``h / 2`` when None)."""
+    (``tau``: rows per state draw, the library's ``h / 2`` when None; ``nearest``: with the nearest windows
+    of ``f``'s features, as ``DeepSegmenter(nearest_windows=True)``)."""
     tau = 0.5 * f["horizon"] if tau is None else tau
-    return boundaries.regime_paths([np.asarray(labels, dtype=np.intp)], tau, penalty, _min_run(f))[0]
+    exclusion = int(f["horizon"])
+    neighbours = [boundaries.nearest_rows(f["features"], exclusion)] if nearest else None
+    return boundaries.regime_paths([np.asarray(labels, dtype=np.intp)], tau, penalty, _min_run(f), neighbours, exclusion)[0]
 
 
 def _state_path_of(f: dict[str, Any], labels: np.ndarray, scored_ends: bool = False) -> np.ndarray:
@@ -1025,7 +1032,7 @@ class _JointCount:
 
 def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[dict[str, float]]]:
     """The 12 grating demonstrations fitted at once, per seed, with the library's rows (floor None), with
-    log amplitudes over each floor, and with the log energy block (``"energy"``): the adjusted Rand index of the phase types against the true phases
+    log amplitudes over each floor, with the log energy block (``"energy"``) and with ``nearest_windows=True`` (``"nearest_windows"``): the adjusted Rand index of the phase types against the true phases
     (also with ``n_states=3`` given), the mean covering, the number of states."""
     from segpromp.datasets import real
 
@@ -1038,15 +1045,16 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
     out: dict[str, list[dict[str, float]]] = {}
     for floor in floors:
         for seed in seeds:
-            model = _Recording if floor is None else _LogEnergy if floor == "energy" else type("_Floored", (_LogAmplitudes,), {"floor": floor})
-            seg = model(random_state=seed, verbose=False).fit(data.demos)
-            three = model(n_states=3, random_state=seed, verbose=False).fit(data.demos)  # the true number of phases, given
+            model = _Recording if floor in (None, "nearest_windows") else _LogEnergy if floor == "energy" else type("_Floored", (_LogAmplitudes,), {"floor": floor})
+            extra = {"nearest_windows": True} if floor == "nearest_windows" else {}
+            seg = model(random_state=seed, verbose=False, **extra).fit(data.demos)
+            three = model(n_states=3, random_state=seed, verbose=False, **extra).fit(data.demos)  # the true number of phases, given
             entry = {"adjusted_rand": float(adjusted_rand(truth, np.concatenate(seg.labels_))),
                      "covering": mean_covering(seg), "n_states": int(seg.n_states_),
                      "adjusted_rand_3_states": float(adjusted_rand(truth, np.concatenate(three.labels_)))}
             entry["recording_n_states"] = [int(k) for k in seg.spectral_info_["recording_n_states"]]
             for rule in ("pooled", "median"):
-                other = type("_Counted", (_JointCount, model), {"rule": rule})(random_state=seed, verbose=False).fit(data.demos)
+                other = type("_Counted", (_JointCount, model), {"rule": rule})(random_state=seed, verbose=False, **extra).fit(data.demos)
                 entry[f"adjusted_rand_{rule}_count"] = float(adjusted_rand(truth, np.concatenate(other.labels_)))
                 entry[f"covering_{rule}_count"] = mean_covering(other)
                 entry[f"n_states_{rule}_count"] = int(other.n_states_)
@@ -1180,6 +1188,8 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return _current_path(f)
     if name == "soft_counts":
         return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "soft", _soft_counts(f))
+    if name == "nearest_windows":
+        return _path(f, f["labels"], nearest=True)
     if name in ("neighbour_code", "neighbour_code_2h"):
         exclusion = _min_run(f) * (2 if name == "neighbour_code_2h" else 1)
         return regime_codes.neighbour_regime_path(f["labels"], f["features"], 0.5 * f["horizon"], _min_run(f), exclusion)
@@ -1421,6 +1431,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     chosen = _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH))
     floors = [*dict.fromkeys(LOG_AMPLITUDES[v] for v in args.variants if LOG_AMPLITUDES.get(v, "first_difference") != "first_difference")] + (["energy"] if "log_energy" in args.variants else [])
+    floors += ["nearest_windows"] if "nearest_windows" in args.variants else []
     joint = grating_joint(args.seeds, [None, *floors]) if args.grating_joint else {}
     out = emit({"quick": args.quick, "seeds": args.seeds, "variants": results, "by_seed": by_seed, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),

@@ -1,4 +1,4 @@
-"""Tests of the boundary criterion: the phases of minimum description length over the window states, named by type."""
+"""Tests of the boundary criterion: the phases of minimum description length over the window states and nearest windows, named by type."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from segpromp.exceptions import ValidationError
-from segpromp.segmentation.boundaries import _kt_code_length, _regime_bounds, _regime_types, change_point_cost, regime_paths
+from segpromp.segmentation.boundaries import _kt_code_length, _regime_bounds, _regime_types, change_point_cost, nearest_rows, regime_paths
 
 
 def _kt(counts: list[float]) -> float:
@@ -160,6 +160,92 @@ def test_a_change_point_costs_its_position() -> None:
     assert change_point_cost(3, 10.0) == pytest.approx(math.log(2))  # at least one bit: two positions
 
 
+def _neighbour_code_length(neighbours: np.ndarray, a: int, b: int, tau: float, exclusion: int) -> float:
+    """The module docstring's ``N_r`` of regime ``[a, b)``, written out row by row (the reference)."""
+    n, size = neighbours.size, b - a
+    rows = range(a, b)
+    inside = [i for i in rows if a <= neighbours[i] < b]
+    exchangeable = len(inside) * math.log(size)
+    harmonic = sum(1.0 / d for d in range(1, size + 1))
+    local = sum(math.log(2.0) + math.log(harmonic) + math.log(abs(int(neighbours[i]) - i) - exclusion + 1) for i in inside)
+    outside = (size - len(inside)) * math.log(max(n - size, 1))
+    return _kt([len(inside) / tau, (size - len(inside)) / tau]) + (min(exchangeable, local) + outside) / tau + math.log(2.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.3, 4.0), st.floats(0.0, 4.0), st.integers(1, 3), st.integers(1, 3))
+def test_the_search_with_neighbours_is_the_exact_minimum(seed: int, tau: float, beta: float, m: int, exclusion: int) -> None:
+    rng = np.random.default_rng(seed)
+    path = rng.integers(0, 3, size=int(rng.integers(2 * exclusion, 13)))
+    n = path.size
+    neighbours = np.array([rng.choice([j for j in range(n) if abs(j - i) >= exclusion]) for i in range(n)])
+    starts, stops, _ = _regime_bounds(path, 3, tau, beta, m, neighbours=neighbours, exclusion=exclusion)
+
+    def length(stops_: list[int]) -> float:
+        edges = [0, *stops_]
+        return beta * (len(stops_) - 1) + sum(
+            _kt([np.count_nonzero(path[a:b] == s) / tau for s in range(3)]) + _neighbour_code_length(neighbours, a, b, tau, exclusion)
+            for a, b in zip(edges[:-1], edges[1:])
+        )
+
+    switches = _bounds(path)
+    allowed = [
+        sorted(cut) + [n]
+        for r in range(len(switches) + 1) for cut in itertools.combinations(switches, r)
+        if np.min(np.diff([0, *sorted(cut), n])) >= min(m, n)
+    ]
+    assert length(stops.tolist()) == pytest.approx(min(length(s) for s in allowed), abs=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 6), st.integers(1, 4))
+def test_nearest_rows_are_the_nearest_beyond_the_exclusion(seed: int, exclusion: int, dims: int) -> None:
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(int(rng.integers(2 * exclusion, 40)), dims))
+    nearest = nearest_rows(x, exclusion)
+    distance = np.linalg.norm(x[:, None] - x[None], axis=-1)
+    lags = np.abs(np.arange(len(x))[:, None] - np.arange(len(x))[None])
+    distance[lags < exclusion] = np.inf
+    assert np.all(np.abs(nearest - np.arange(len(x))) >= exclusion)
+    assert np.allclose(distance[np.arange(len(x)), nearest], distance.min(axis=1))
+    assert nearest_rows(x[: 2 * exclusion - 1], exclusion) is None  # some row has every other within reach
+
+
+def _texture_features(rng: np.random.Generator, states: np.ndarray, shift: np.ndarray) -> np.ndarray:
+    """Rows whose first column tells the states apart and whose second is ``shift``, both with noise."""
+    return np.column_stack([3.0 * states, shift]) + rng.normal(size=(states.size, 2))
+
+
+def test_neighbours_tell_apart_phases_that_share_their_states() -> None:
+    """Two phases pass through states 0 and 1 in the same shares; their windows differ in another feature."""
+    rng = np.random.default_rng(0)
+    states = np.arange(400) % 2
+    features = _texture_features(rng, states, np.where(np.arange(400) < 200, 0.0, 3.0))
+    (alone,) = regime_paths([states], tau=2.5, min_length=5)
+    (both,) = regime_paths([states], tau=2.5, min_length=5, neighbours=[nearest_rows(features, 5)], exclusion=5)
+    assert _bounds(alone) == []  # the states see one texture
+    (bound,) = _bounds(both)
+    assert abs(bound - 200) <= 5
+
+
+def test_neighbours_do_not_cut_a_drift() -> None:
+    """One texture whose other feature drifts: every window is nearest to windows close in time, one phase."""
+    rng = np.random.default_rng(1)
+    states = np.arange(400) % 2
+    features = _texture_features(rng, states, np.linspace(0.0, 40.0, 400))
+    (both,) = regime_paths([states], tau=2.5, min_length=5, neighbours=[nearest_rows(features, 5)], exclusion=5)
+    assert _bounds(both) == []
+
+
+def test_neighbouring_regimes_keep_their_boundary_in_their_names() -> None:
+    """Alike state counts pool into one type, unless the regimes are neighbours; then only to respect max_types."""
+    counts = np.array([[10.0, 10.0], [10.0, 10.0], [10.0, 10.0]])
+    assert np.unique(_regime_types(counts, max_types=2)).size == 1
+    types = _regime_types(counts, max_types=2, apart=np.array([1, 2]))
+    assert types[0] != types[1] and types[1] != types[2] and types[0] == types[2]
+    assert np.unique(_regime_types(counts, max_types=1, apart=np.array([1, 2]))).size == 1
+
+
 def test_regime_paths_bad_input() -> None:
     with pytest.raises(ValidationError, match="tau"):
         regime_paths([np.zeros(5, dtype=int)], tau=0.0)
@@ -173,3 +259,9 @@ def test_regime_paths_bad_input() -> None:
         regime_paths([np.array([0.5, 1.0])], tau=1.0)
     with pytest.raises(ValidationError, match="states"):
         regime_paths([], tau=1.0)
+    with pytest.raises(ValidationError, match="neighbours"):
+        regime_paths([np.zeros(5, dtype=int)], tau=1.0, neighbours=[np.arange(5)], exclusion=1)  # each its own
+    with pytest.raises(ValidationError, match="neighbours"):
+        regime_paths([np.zeros(5, dtype=int)], tau=1.0, neighbours=[np.array([4, 4, 0, 0, 0])], exclusion=3)  # too close
+    with pytest.raises(ValidationError, match="neighbours"):
+        regime_paths([np.zeros(5, dtype=int)], tau=1.0, neighbours=[])

@@ -187,6 +187,29 @@ def test_many_short_phases_of_a_long_recording_are_found() -> None:
     assert covering(truth, seg.change_points_, x.shape[0]) > 0.85
 
 
+def test_nearest_windows_are_coded_only_when_asked_and_keep_clear_phases(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``nearest_windows=True`` reads each window's nearest window (one window away or more) and, on
+    phases the states already tell apart, finds them as well as the states alone."""
+    from segpromp.segmentation import deep
+    from segpromp.segmentation.metrics import covering
+
+    calls, nearest_rows = [], deep.nearest_rows
+
+    def spy(rows: np.ndarray, exclusion: int) -> np.ndarray | None:
+        calls.append(exclusion)
+        return nearest_rows(rows, exclusion)
+
+    monkeypatch.setattr(deep, "nearest_rows", spy)
+    x = np.concatenate([two_state(n=300, change=150, seed=s) for s in range(6)])
+    truth = np.arange(150, 1800, 150)
+    plain = DeepSegmenter(random_state=0, **{**FAST, "window": None}).fit(x)
+    assert calls == []
+    seg = DeepSegmenter(random_state=0, nearest_windows=True, **{**FAST, "window": None}).fit(x)
+    assert calls == [seg._horizon()]  # one recording, windows closer than one window excluded
+    assert covering(truth, seg.change_points_, x.shape[0]) > 0.85
+    assert covering(truth, plain.change_points_, x.shape[0]) > 0.85
+
+
 def test_penalty_trades_change_points() -> None:
     from segpromp.datasets import synthetic_task
 
@@ -238,6 +261,7 @@ def test_cuda_falls_back_with_a_warning_when_unavailable() -> None:
         ({"min_duration": 0}, "min_duration"),
         ({"window": 10**6}, "window"),
         ({"verbose": "yes"}, "verbose"),
+        ({"nearest_windows": 1}, "nearest_windows"),
         ({"device": 3}, "device"),
         ({"device": "nonsense"}, "device"),
         ({"random_state": "seed"}, "random_state"),

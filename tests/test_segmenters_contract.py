@@ -23,6 +23,7 @@ SEGMENTERS = {
     "peaks_kmeans": lambda **kw: PeakKMeansSegmenter(**kw),
     "spectral": lambda **kw: SpectralSegmenter(**kw),
     "deep": _deep,
+    "deep_nearest_windows": lambda **kw: _deep(nearest_windows=True, **kw),
 }
 
 

@@ -26,10 +26,13 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    state switches are change points: the cut of each recording's window states into phases
    of minimum description length. A phase is a distribution over the states, one state
    throughout or several that alternate faster than the phase changes (a texture), coded
-   with the Krichevsky–Trofimov estimator at one draw per half window; a change point costs
-   its position, ``log(n / τ)`` nats; every phase is at least ``min_duration`` long (default
-   one window). Phases are named by type, a distribution shared by the phases that recur,
-   so a label means the same in every recording.
+   with the Krichevsky–Trofimov estimator at one draw per half window (with
+   ``nearest_windows``, also each window's nearest window in the clustered rows, inside its
+   phase or not, which tells apart phases that pass through the same states in the same
+   shares); a change point costs its position,
+   ``log(n / τ)`` nats; every phase is at least ``min_duration`` long (default one window).
+   Phases are named by type, a distribution shared by the phases that recur, so a label
+   means the same in every recording.
 
 Every length comes from the signal (its period), none from the recording's length. Memory is
 ``O(T·k)``: no ``T x T`` matrix is built anywhere.
@@ -46,7 +49,7 @@ import numpy as np
 from ..._validation import check_int, check_random_state, check_real
 from ...exceptions import ValidationError
 from ..base import BaseSegmenter
-from ..boundaries import change_point_cost, regime_paths
+from ..boundaries import change_point_cost, nearest_rows, regime_paths
 from ..features import MIN_WINDOW, Windows, fundamental_period, local_descriptors, standardised_block
 from . import networks
 from .networks import Training, manifold_penalty, torch_module
@@ -80,6 +83,7 @@ _PARAMETERS: dict[str, Callable[[Any, str], Any]] = {
     "penalty": lambda v, n: check_real(v, n, minimum=0.0),
     "latent_dim": lambda v, n: check_int(v, n, minimum=1, maximum=1024),
     "hidden_dim": lambda v, n: check_int(v, n, minimum=1, maximum=1024),
+    "nearest_windows": _boolean,
     "manifold_weight": lambda v, n: check_real(v, n, minimum=0.0),
     "epochs": lambda v, n: check_int(v, n, minimum=1, maximum=10_000),
     "device": _device_name,
@@ -111,6 +115,17 @@ class DeepSegmenter(BaseSegmenter):
         Multiplies the code length ``β = log(n / τ)`` of a change point: 1 is the minimum
         description length; above 1 fewer change points, below 1 more (0: change points
         cost nothing, and a phase ends wherever coding its states apart is shorter).
+    nearest_windows : bool
+        Also code each window's nearest window in the clustered rows (among those that share no
+        sample with it) in the boundary criterion, inside its phase or not: ClaSP's signal, which
+        tells apart phases whose windows pass through the same states in the same shares (a
+        recording of repeated patterns, one shape per segment). Off by default: over
+        ``random_state`` 0-2 it raised TSSB from 0.684 to 0.740 and synthetic_wide from 0.761 to
+        0.774, but lowered grating from 0.840 to 0.817 and BasicMotions from 0.888 to 0.877, and
+        the 12 grating demos fitted at once lose their common phase types (ARI 0.89-0.90 to
+        0.38-0.71); chosen suite by suite on the other five, its held-out sum is 4.661 against
+        4.678 off (``benchmarks/segmentation_boundaries.py --seeds 0 1 2 --variants current
+        nearest_windows --grating-joint``). The search is then quadratic in the state switches.
     latent_dim : int
         Size of the autoencoder's embedding ``f(x)``.
     hidden_dim : int
@@ -170,6 +185,7 @@ class DeepSegmenter(BaseSegmenter):
         window: int | None = None,
         min_duration: int | None = None,
         penalty: float = 1.0,
+        nearest_windows: bool = False,
         latent_dim: int = 8,
         hidden_dim: int = 32,
         manifold_weight: float = 1.0,
@@ -183,6 +199,7 @@ class DeepSegmenter(BaseSegmenter):
         self.window = window
         self.min_duration = min_duration
         self.penalty = penalty
+        self.nearest_windows = nearest_windows
         self.latent_dim = latent_dim
         self.hidden_dim = hidden_dim
         self.manifold_weight = manifold_weight
@@ -218,8 +235,8 @@ class DeepSegmenter(BaseSegmenter):
             return self._constant(recordings)
         windows = self._windows(scaled, p)
         hidden = self._learn(windows, p, device, rng)
-        states = self._states(scaled, hidden, p, rng)
-        return self._boundaries(states, [r.shape[0] for r in recordings], p)
+        states, features = self._states(scaled, hidden, p, rng)
+        return self._boundaries(states, features, [r.shape[0] for r in recordings], p)
 
     def _constant(self, recordings: list[np.ndarray]) -> list[np.ndarray]:
         """A recording without variation is one phase; nothing is learned from it."""
@@ -273,8 +290,8 @@ class DeepSegmenter(BaseSegmenter):
 
     def _states(
         self, scaled: list[np.ndarray], hidden: list[np.ndarray], p: dict[str, Any], rng: np.random.RandomState
-    ) -> list[np.ndarray]:
-        """Stage 3: eq. (2) clustering of hidden states + raw descriptors; the state of every window, per recording."""
+    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Stage 3: eq. (2) clustering of hidden states + raw descriptors; the state of every window and the rows clustered, per recording."""
         features = self._state_features(scaled, hidden)
         seed = int(rng.randint(0, 2**31 - 1))
         splits = np.cumsum([h.shape[0] for h in hidden])[:-1]
@@ -287,7 +304,7 @@ class DeepSegmenter(BaseSegmenter):
         labels, info = cluster_states(features, n_states, seed)
         self.spectral_info_ = info if counts is None else dict(info, recording_n_states=counts)
         self.window_states_ = np.split(labels, splits)
-        return self.window_states_
+        return self.window_states_, np.split(features, splits)
 
     @staticmethod
     def _joint_state_count(counts: list[int]) -> int:
@@ -308,14 +325,17 @@ class DeepSegmenter(BaseSegmenter):
         raw = standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))
         return np.concatenate([learned, raw], axis=1)
 
-    def _boundaries(self, states: list[np.ndarray], sizes: list[int], p: dict[str, Any]) -> list[np.ndarray]:
-        """Stage 4: each recording's window states cut into the phases of minimum description length, per step."""
+    def _boundaries(self, states: list[np.ndarray], features: list[np.ndarray], sizes: list[int], p: dict[str, Any]) -> list[np.ndarray]:
+        """Stage 4: each recording's window states and nearest windows cut into the phases of minimum description length, per step."""
         # one state draw per half window: chosen over one draw per shortest run and per 2 w / s
         # rows by leave-one-suite-out (benchmarks/segmentation_boundaries.py), h / 2 on every fold
         self.autocorrelation_time_ = 0.5 * self._horizon()
         self.penalty_ = change_point_cost(sum(lab.size for lab in states), self.autocorrelation_time_, p["penalty"])
         min_windows = max(1, math.ceil(self.min_duration_ / self.stride_))
-        paths = regime_paths(states, self.autocorrelation_time_, p["penalty"], min_windows)
+        # windows closer than one window length share samples: trivial matches
+        exclusion = self._horizon()
+        neighbours = [nearest_rows(rows, exclusion) for rows in features] if p["nearest_windows"] else None
+        paths = regime_paths(states, self.autocorrelation_time_, p["penalty"], min_windows, neighbours, exclusion)
         # each step takes the phase of its nearest window centre
         return [path[np.minimum((np.arange(n) + self.stride_ // 2) // self.stride_, path.size - 1)] for path, n in zip(paths, sizes)]
 
