@@ -22,7 +22,7 @@ DeepSegmenter fitted on all 12 grating demonstrations at once, adjusted Rand ind
 state labels against the true phases; also with ``n_states`` given (2, 3, the library's choice
 and the plain relative eigengap's), each demo's states in the order they occur. ``--scale``: one 100 000-step 7-D ``synthetic_task``
 recording with 32 segments through DeepSegmenter, time and peak memory (the process's peak resident set growth, which sees
-torch's allocations too).
+torch's allocations too), by default and with ``nearest_windows=True``, each in a fresh process.
 
 Prints one JSON document and a Markdown table; ``--out FILE.json`` also writes the JSON
 (and the table beside it, ``FILE.md``).
@@ -232,13 +232,13 @@ def _memory_bytes(field: str) -> int:
     raise RuntimeError(f"/proc/self/status has no {field}")
 
 
-def scale_check(n_steps: int = 100_000) -> dict[str, Any]:
-    """One long 7-D ``synthetic_task`` recording of 32 phases through DeepSegmenter."""
+def scale_check(n_steps: int = 100_000, nearest_windows: bool = False) -> dict[str, Any]:
+    """One long 7-D ``synthetic_task`` recording of 32 phases through DeepSegmenter (``nearest_windows``: its option)."""
     x, truth = sp.datasets.synthetic_task(n_steps, n_segments=32, n_dims=7, random_state=0)
     true_cps = truth.change_points
     rss_before = _memory_bytes("VmRSS")
     start = time.perf_counter()
-    seg = sp.DeepSegmenter(random_state=0, verbose=False).fit(x)
+    seg = sp.DeepSegmenter(random_state=0, verbose=False, nearest_windows=nearest_windows).fit(x)
     seconds = time.perf_counter() - start
     return {
         "n_steps": n_steps,
@@ -285,13 +285,14 @@ def markdown(results: dict[str, Any]) -> str:
             f"would choose {j['relative_gap_states']}; with n_states given: "
             + "; ".join(f"{k} states ARI {v['adjusted_rand']:.3f}, sequences {' '.join(v['sequences'])}" for k, v in j["by_states"].items())
         )
-    if "scale" in results:
-        s = results["scale"]
-        rows.append(
-            f"Scale: {s['n_steps']} x {s['n_dims']} in {s['seconds']:.1f} s, peak RSS growth "
-            f"{s['peak_rss_growth_mb']:.0f} MB (peak RSS {s['peak_rss_mb']:.0f} MB), covering {s['covering']:.3f}, "
-            f"change points found/true {s['found']}/{s['true']}"
-        )
+    for key, what in (("scale", "Scale"), ("scale_nearest_windows", "Scale with nearest_windows=True")):
+        if key in results:
+            s = results[key]
+            rows.append(
+                f"{what}: {s['n_steps']} x {s['n_dims']} in {s['seconds']:.1f} s, peak RSS growth "
+                f"{s['peak_rss_growth_mb']:.0f} MB (peak RSS {s['peak_rss_mb']:.0f} MB), covering {s['covering']:.3f}, "
+                f"change points found/true {s['found']}/{s['true']}"
+            )
     return "\n".join(rows)
 
 
@@ -330,8 +331,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         results["grating_joint"] = grating_joint(args.quick)
     if args.scale:
         progress("scale: 100 000 x 7 recording (in a fresh process, so that its peak memory is its own)")
-        with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn")) as pool:
-            results["scale"] = pool.submit(scale_check).result()
+        for key, nearest in (("scale", False), ("scale_nearest_windows", True)):
+            with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn")) as pool:
+                results[key] = pool.submit(scale_check, 100_000, nearest).result()
     table = markdown(results)
     print(json.dumps(results, indent=2))
     print(table)
