@@ -62,6 +62,17 @@ def regime_path(states: np.ndarray, tau: float, min_length: int, kind: str, soft
     return np.repeat(types, stops - starts)
 
 
+class _ExchangeableCode(boundaries._NeighbourCode):
+    """The library's neighbour code with its inside positions always uniform over the phase (no local code, no choice)."""
+
+    def cost(self, starts: np.ndarray, j: int) -> np.ndarray:
+        inside = np.cumsum(self.inside)[starts]
+        size = (self.bounds[j] - self.bounds[starts]).astype(np.float64)
+        outside = size - inside
+        flags = boundaries._kt_code_length(np.stack([inside, outside], axis=-1) / self.tau)
+        return flags + (inside * np.log(size) + outside * np.log(np.maximum(self.n - size, 1.0))) / self.tau
+
+
 def neighbour_regime_path(states: np.ndarray, features: np.ndarray, tau: float, min_length: int, exclusion: int) -> np.ndarray:
     """One recording's phases of least description length of its states *and* its rows' nearest neighbours, each its own label.
 
@@ -71,42 +82,12 @@ def neighbour_regime_path(states: np.ndarray, features: np.ndarray, tau: float, 
     ``n − L`` (all over ``τ``, as the states). Where a phase's rows resemble each other more than
     the rest, their neighbours fall inside and a boundary saves ``log(n / L)`` nats per row: the
     signal that ClaSP tests split by split, here in the same description length as the states.
-    The search is exact, over the state switches, without pruning (``O(S n)`` for ``S`` switches).
+    The library's exact search (``boundaries._regime_bounds``) with this code (``_ExchangeableCode``).
     """
     states = np.asarray(states, dtype=np.intp)
-    n, n_states = states.size, int(states.max()) + 1
+    n_states = int(states.max()) + 1
     nearest = boundaries.nearest_rows(features, exclusion)
-    cumulative = np.concatenate([np.zeros((1, n_states)), np.cumsum(np.eye(n_states)[states], axis=0)])
-    bounds = np.concatenate([[0], np.flatnonzero(states[1:] != states[:-1]) + 1, [n]])
-    beta = boundaries.change_point_cost(n, tau)
-    # a pair (row, its neighbour) is inside [a, b) iff a <= min and max < b: count pairs by min, added as b passes max
-    low, high = np.minimum(np.arange(n), nearest), np.maximum(np.arange(n), nearest)
-    order = np.argsort(high, kind="stable")
-    by_low, added = np.zeros(n + 1), 0
-    best = np.full(bounds.size, np.inf)
-    best[0] = -beta
-    first = np.zeros(bounds.size, dtype=np.intp)
-    for j in range(1, bounds.size):
-        b = bounds[j]
-        while added < n and high[order[added]] < b:
-            by_low[low[order[added]]] += 1
-            added += 1
-        allowed = np.flatnonzero(b - bounds[:j] >= min(min_length, n))
-        if allowed.size == 0:
-            continue
-        a = bounds[allowed]
-        size = (b - a).astype(float)
-        inside = np.cumsum(by_low[::-1])[::-1][a]
-        outside = size - inside
-        neighbours = boundaries._kt_code_length(np.stack([inside, outside], axis=-1) / tau)
-        neighbours += (inside * np.log(size) + outside * np.log(np.maximum(n - size, 1.0))) / tau
-        fitted = best[allowed] + boundaries._kt_code_length((cumulative[b] - cumulative[a]) / tau) + neighbours
-        i = int(np.argmin(fitted))
-        best[j], first[j] = fitted[i] + beta, allowed[i]
-    stops, j = [], bounds.size - 1
-    while j > 0:
-        stops.append(j)
-        j = first[j]
-    stops = bounds[np.array(stops[::-1])]
+    beta = boundaries.change_point_cost(states.size, tau)
+    _, stops, _ = boundaries._regime_bounds(states, n_states, tau, beta, min_length, neighbours=nearest, exclusion=exclusion, neighbour_code=_ExchangeableCode)
     # every phase its own name: types of the states' counts would pool the phases that differ only in their neighbours
     return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))

@@ -182,6 +182,7 @@ def _regime_bounds(
     regret: float | None = None,
     neighbours: np.ndarray | None = None,
     exclusion: int = 1,
+    neighbour_code: type[_NeighbourCode] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The regimes of least code length, as ``(starts, stops)``; also the cumulative symbol counts ``(n + 1, A)``.
 
@@ -189,7 +190,8 @@ def _regime_bounds(
     and a regime costs ``code`` of its symbol counts over ``τ`` (default: their KT code); ``regret``
     bounds ``code(x) + code(y) − code(x + y)`` over the recording's counts (default: the KT code's).
     With ``neighbours`` (each row's nearest row, at least ``exclusion`` rows away), a regime also
-    costs their code (:class:`_NeighbourCode`). Regimes start at a state switch.
+    costs their code (:class:`_NeighbourCode`, or ``neighbour_code``, a subclass with another ``cost``).
+    Regimes start at a state switch.
     """
     n = states.size
     m = min(min_length, n)
@@ -197,7 +199,7 @@ def _regime_bounds(
     symbols = np.eye(n_states)[states] if symbols is None else symbols
     cumulative = np.concatenate([np.zeros((1, symbols.shape[1])), np.cumsum(symbols, axis=0)])
     bounds = np.concatenate([[0], np.flatnonzero(states[1:] != states[:-1]) + 1, [n]])  # regimes start at a switch
-    nearest = None if neighbours is None else _NeighbourCode(neighbours, bounds, tau, exclusion)
+    nearest = None if neighbours is None else (neighbour_code or _NeighbourCode)(neighbours, bounds, tau, exclusion)
     # best[j]: least code length of rows [0, bounds[j]) cut into regimes; first[j]: where its last regime starts
     best = np.full(bounds.size, np.inf)
     best[0] = -beta  # the first regime has no boundary to pay for

@@ -29,10 +29,9 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    with the Krichevsky–Trofimov estimator at one draw per half window (with
    ``nearest_windows``, also each window's nearest window in the clustered rows, inside its
    phase or not, which tells apart phases that pass through the same states in the same
-   shares); a change point costs its position,
-   ``log(n / τ)`` nats; every phase is at least ``min_duration`` long (default one window).
-   Phases are named by type, a distribution shared by the phases that recur, so a label
-   means the same in every recording.
+   shares); a change point costs its position, ``log(n / τ)`` nats; every phase is at least
+   ``min_duration`` long (default one window). Phases are named by type, a distribution
+   shared by the phases that recur, so a label means the same in every recording.
 
 Every length comes from the signal (its period), none from the recording's length. Memory is
 ``O(T·k)``: no ``T x T`` matrix is built anywhere.
