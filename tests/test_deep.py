@@ -133,6 +133,14 @@ def test_states_of_a_joint_fit_are_counted_on_each_recording() -> None:
     assert "recording_n_states" not in alone.spectral_info_
 
 
+def test_joint_number_of_states_is_the_median_of_the_recordings_own() -> None:
+    """No one recording decides: three demonstrations that read ten states in their own variations
+    do not split the phases of the nine that read three or four."""
+    assert DeepSegmenter._joint_state_count([5, 10, 10, 10, 5, 3, 3, 3, 4, 4, 4, 4]) == 4
+    assert DeepSegmenter._joint_state_count([3, 4]) == 4  # rounded up
+    assert DeepSegmenter._joint_state_count([2]) == 2
+
+
 def test_torch_global_random_state_is_left_alone() -> None:
     torch.manual_seed(123)
     expected = torch.rand(3)

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from segpromp.exceptions import ValidationError
-from segpromp.segmentation.features import Windows, dominant_period, fundamental_period, local_descriptors, noise_level, standardised_block
+from segpromp.segmentation.features import Windows, dominant_period, fundamental_period, local_descriptors, log_energy, noise_level, standardised_block
 
 
 @settings(max_examples=25, deadline=None)
@@ -157,6 +157,35 @@ def test_log_amplitudes_are_the_log_of_amplitude_plus_noise_the_rest_unchanged()
     nu = np.maximum(noise_level(recordings), 1e-3)
     np.testing.assert_allclose(logged[:, amplitudes], np.log(linear[:, amplitudes] + np.tile(nu, 4)), rtol=1e-12)
     np.testing.assert_array_equal(logged[:, others], linear[:, others])
+
+
+def _two_tempo_recording(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    t = np.arange(3000)
+    x = np.where(t < 1500, 0.2, 2.0) * np.sin(2 * np.pi * t / 50)
+    return x + 0.01 * rng.standard_normal(3000)
+
+
+def test_log_energy_of_one_channel_is_its_log_amplitudes() -> None:
+    recordings = [_two_tempo_recording(0)[:, None], _two_tempo_recording(1)[::-1, None]]
+    args = dict(w0=10, median_sizes=(41, 81), scales=(20, 40))
+    logged = np.concatenate(local_descriptors(recordings, **args, log_amplitudes=True))
+    energy = np.concatenate(log_energy(recordings, **args))
+    assert energy.shape == (6000, 4)  # two medians, one spread per scale
+    np.testing.assert_allclose(energy, logged[:, [0, 1, 4, 7]], rtol=1e-12)
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.floats(0.2, 100.0), st.floats(0.0, 2 * np.pi))  # above the floor of 0.001 on the noise
+def test_log_energy_is_shifted_by_the_log_of_a_scale_and_blind_to_the_direction(scale: float, angle: float) -> None:
+    # the motion along one channel, or along any direction of two (the same recording, rotated)
+    x = _two_tempo_recording(2)
+    args = dict(w0=10, median_sizes=(41,), scales=(20,))
+    (one,) = log_energy([x[:, None]], **args)
+    (turned,) = log_energy([scale * np.column_stack([np.cos(angle) * x, np.sin(angle) * x])], **args)
+    np.testing.assert_allclose(turned, one + np.log(scale), atol=1e-9)
+    quiet, loud = one[200:1300].mean(axis=0), one[1700:2800].mean(axis=0)
+    assert np.all(loud - quiet > 1.0)  # ten times the amplitude, well above the noise
 
 
 def test_raw_amplitude_has_no_spike_at_a_jump() -> None:

@@ -5,7 +5,8 @@
   repeats (a pattern whose strongest harmonic is not its first); it sets the deep segmenter's window;
 * :func:`window_features`, :func:`quadrature_amplitude` and :func:`local_descriptors`:
   per-step level, slope, spread and phase-invariant amplitude of every channel, the amplitudes
-  optionally on a log scale above :func:`noise_level`;
+  optionally on a log scale above :func:`noise_level`; :func:`log_energy`: the same amplitudes
+  over all channels together, how much the whole body moves;
 * :class:`Windows`: the resampled, phase-invariant windows the autoencoder reads;
 * :func:`standardised_block`: a feature block scaled to a total variance of 1.
 
@@ -32,6 +33,7 @@ __all__ = [
     "quadrature_amplitude",
     "noise_level",
     "local_descriptors",
+    "log_energy",
     "standardised_block",
     "Windows",
 ]
@@ -336,6 +338,31 @@ def local_descriptors(scaled: list[np.ndarray], w0: int, median_sizes: Any, scal
             medians = [np.log(m + noise) for m in medians]
             stats[:, :, 2] = np.log(stats[:, :, 2] + noise)
         out.append(np.concatenate([*medians, stats.reshape(x.shape[0], -1)], axis=1))
+    return out
+
+
+def log_energy(scaled: list[np.ndarray], w0: int, median_sizes: Any, scales: Any) -> list[np.ndarray]:
+    """How much the whole body moves, per step: the amplitudes of :func:`local_descriptors` over all channels together.
+
+    Each of the descriptors' amplitudes (the quadrature amplitude's running medians over each of
+    ``median_sizes``, then the spread about the local line at each of ``scales``) is taken as the
+    root of the channels' squares, which does not depend on the direction of the motion, and as
+    ``log(a + ν)`` with ``ν`` the root of the channels' squared :func:`noise_level` (at least 0.001):
+    a ratio scale, on which the motion within the noise is the noise.
+
+    Returns
+    -------
+    list of ndarray, each (T_i, len(median_sizes) + len(scales))
+    """
+    d = scaled[0].shape[1]
+    n_medians, n_scales = len(median_sizes), len(scales)
+    # local_descriptors' blocks of d columns: the medians, then level, slope, spread at each scale
+    amplitudes = [*range(n_medians), *(n_medians + 3 * s + 2 for s in range(n_scales))]
+    nu = max(float(np.linalg.norm(noise_level(scaled))), 1e-3)
+    out = []
+    for rows in local_descriptors(scaled, w0, median_sizes, scales):
+        norms = np.linalg.norm(rows.reshape(rows.shape[0], -1, d)[:, amplitudes], axis=2)
+        out.append(np.log(norms + nu))
     return out
 
 

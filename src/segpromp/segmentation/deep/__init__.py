@@ -15,12 +15,15 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
 3. **States** (eq. 2, :func:`~segpromp.segmentation.spectral.spectral_state_labels`). The
    hidden states (averaged over one window) joined with raw descriptors at the same centres
    (phase-invariant amplitude, local level, slope and spread, the amplitudes as ``log(a + ν)``
-   above each channel's noise ``ν``), each block scaled to a total variance of 1, are clustered
+   above each channel's noise ``ν``), each block scaled to a total variance of 1, and with the
+   same two amplitudes over all channels together
+   (:func:`~segpromp.segmentation.features.log_energy`: how much the whole body moves, whatever
+   the direction), a block in the log's own units, are clustered
    on a Gaussian-affinity kNN graph; the number of states is where the relative eigengap of the
    normalised Laplacian most exceeds the one of a drift without states,
    ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``, over every ``K`` that the graph can hold
    (``m // (k + 1)`` for ``m`` landmarks of ``k`` neighbours). All recordings are clustered together, so a
-   state means the same in each; their number is the most that this eigengap finds on one
+   state means the same in each; their number is the median of what this eigengap finds on each
    recording's own rows (on the rows of all, what only tells the recordings apart would count).
 4. **Boundaries** (:mod:`segpromp.segmentation.boundaries`). One criterion decides which
    state switches are change points: the cut of each recording's window states into phases
@@ -49,7 +52,7 @@ from ..._validation import check_int, check_random_state, check_real
 from ...exceptions import ValidationError
 from ..base import BaseSegmenter
 from ..boundaries import change_point_cost, nearest_rows, regime_paths
-from ..features import MIN_WINDOW, Windows, fundamental_period, local_descriptors, standardised_block
+from ..features import MIN_WINDOW, Windows, fundamental_period, local_descriptors, log_energy, standardised_block
 from . import networks
 from .networks import Training, manifold_penalty, torch_module
 
@@ -102,8 +105,8 @@ class DeepSegmenter(BaseSegmenter):
         Number of states to cluster into (an upper bound on ``n_states_``, see
         :class:`~segpromp.segmentation.base.BaseSegmenter`); chosen when None where the eigengap most
         exceeds the one of a drift without states, ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``, up to
-        as many states as the kNN graph can hold, and for several recordings the most states it
-        finds on one recording's own windows.
+        as many states as the kNN graph can hold, and for several recordings the median of the
+        numbers it finds on each recording's own windows.
     window : int, optional
         Window length in steps; when None the period at which the motion repeats,
         :func:`~segpromp.segmentation.features.fundamental_period` (at least 8; see the
@@ -307,22 +310,32 @@ class DeepSegmenter(BaseSegmenter):
 
     @staticmethod
     def _joint_state_count(counts: list[int]) -> int:
-        """The number of states of recordings fitted together, from each one's own: the most (each
-        recording's states are states of the whole, and demonstrations need not each show every state)."""
-        return max(counts)
+        """The number of states of recordings fitted together, from each one's own: their median, rounded up.
+
+        Each recording's own number estimates the task's; the median is the estimate that no single
+        recording decides. With the most, one demonstration whose eigengap reads many states in its
+        own variations splits every demonstration's phases into states of their own.
+        """
+        return int(math.ceil(np.median(counts)))
 
     def _state_features(self, scaled: list[np.ndarray], hidden: list[np.ndarray]) -> np.ndarray:
-        """The rows eq. (2) clusters, one per window of every recording: the GRU states joined with raw descriptors."""
+        """The rows eq. (2) clusters, one per window of every recording: the GRU states, the raw descriptors, their energy."""
         from scipy.ndimage import uniform_filter1d
 
         # averaged over one window: removes the within-period oscillation of the states
         learned = standardised_block(np.concatenate([uniform_filter1d(h, size=self._horizon(), axis=0, mode="nearest") for h in hidden]))
         w0 = max(2, self.stride_)
+        scales = dict(median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
         # amplitudes on a log scale: chosen over the linear one by leave-one-suite-out on every fold
         # (benchmarks/segmentation_boundaries.py)
-        raw = local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,), log_amplitudes=True)
-        raw = standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))
-        return np.concatenate([learned, raw], axis=1)
+        raw = standardised_block(np.concatenate([r[:: self.stride_] for r in local_descriptors(scaled, w0, log_amplitudes=True, **scales)]))
+        # the same amplitudes over all channels together, a block of its own in the log's units (centred,
+        # not z-scored: an energy that only carries noise, as over holds, keeps its small spread instead of
+        # weighing as a block); chosen over the two blocks alone by leave-one-suite-out on every fold
+        # (benchmarks/segmentation_boundaries.py)
+        energy = np.concatenate([e[:: self.stride_] for e in log_energy(scaled, w0, **scales)])
+        energy = (energy - energy.mean(axis=0)) / math.sqrt(energy.shape[1])
+        return np.concatenate([learned, raw, energy], axis=1)
 
     def _boundaries(self, states: list[np.ndarray], features: list[np.ndarray], sizes: list[int], p: dict[str, Any]) -> list[np.ndarray]:
         """Stage 4: each recording's window states and nearest windows cut into the phases of minimum description length, per step."""
