@@ -124,9 +124,23 @@ is kept, and each variant below replaces only what turns them into change points
   each channel's measurement noise (``_log_amplitude_descriptors``), clustered again as the library clusters,
   then the current path; ``log_amplitudes_first_difference`` and ``log_amplitudes_median`` with the
   floor from first differences or at the median amplitude, ``log_amplitudes_centred`` with first
-  differences and each recording's median log amplitude subtracted; ``log_energy``: the library's rows
-  with a third block, the two amplitudes over all channels together on a log scale (``_log_energy_block``),
-  clustered again; ``linear_amplitudes``: the amplitudes linear (the library's rows until it adopted the
+  differences and each recording's median log amplitude subtracted. The library's third block, the
+  same two amplitudes over all channels together (``features.log_energy``, in the log's own units: centred,
+  divided by the square root of its two columns, not z-scored, so that an energy that only carries noise is
+  not magnified to the other blocks' weight), is replaced (``_log_energy_block``, clustered again) in:
+  ``without_energy``: no energy block (the library's rows until it adopted the block); ``log_energy``: the block
+  z-scored as the other blocks (as it was first tried, 3d6ff35); ``log_energy_nearest``: ``log_energy`` with
+  ``nearest_windows``; ``log_energy_median``, ``log_energy_median_units``: the block z-scored or in its own
+  units, the spread's norm running-median filtered as the quadrature amplitude is (over ``4 s + 1`` steps: a
+  jump's spike in the local statistics is not a phase); ``log_spread``, ``log_spread_median``: ``log_energy``,
+  ``log_energy_median`` with the spread's column alone (the quadrature amplitude of a channel that does not
+  oscillate is a distance from its median position); ``log_energy_reliable``: ``log_energy`` with each of its
+  columns weighted by its reliability, the share of its variance that is not the noise of its estimate,
+  ``1 − ½ mean(Δ_h²) / var`` (``Δ_h`` its differences one window, ``h`` rows, apart: two windows that share no
+  sample), so that an energy that only carries noise weighs nothing and one that tells phases apart weighs
+  as a block; ``all_reliable``: the same, the GRU and raw blocks weighted column by column too;
+  ``log_energy_speed``: ``log_energy`` with a third column in its block, the log speed of ``speed_block``.
+  ``linear_amplitudes``: the amplitudes linear (the library's rows until it adopted the
   first differences' floor), clustered again; ``reclustered``: the library's own rows clustered again the
   same way (the control: the clustering's seed is not the fit's);
 * ``no_temporal_edges``: the library's clustering on the kNN graph alone, without the edges
@@ -180,6 +194,14 @@ is kept, and each variant below replaces only what turns them into change points
   uniformly over the phase or the rest (``regime_codes.neighbour_regime_path``): ClaSP's self-supervised
   signal, which tells apart phases whose windows visit the same states in the same shares; every phase
   its own name (types of the state counts would pool again the phases that differ only in their neighbours);
+* ``nearest_shapes``: ``nearest_windows`` with each window's nearest window found among the windows' own
+  shapes instead of the clustered features: the low-pass filtered, resampled window that the autoencoder
+  reads (``features.Windows``), less its level and slope, divided by its norm (a z-normalised subsequence,
+  as ClaSP and the matrix profile compare them);
+* ``speed_block``: the stage-3 rows with another block, the log of the speed over one window (the norm
+  over the channels of each one's least-squares change across the window) above what noise alone gives
+  (``ν² = Σ_c 12 σ_c² / w``, ``σ_c`` each channel's ``noise_level``), clustered again: whether and how fast the
+  motion moves, whichever direction (a reach and a hold differ there, wherever they are);
 * ``raw_line_test``, ``raw_likelihood_test``: the current path, then every change point kept only where
   splitting the raw (z-scored) recording there is significant at ``0.01 / T``, on the stretch of two
   windows either side: the F-test of one line per channel against two (``spectral.prune_boundaries``),
@@ -208,11 +230,11 @@ the variant run with the best mean covering on the other suites, among those tha
 truth, and gives its covering on the suite left out.
 ``--grating-joint`` also fits the 12 grating demonstrations at once, at every seed, with the library's rows
 and with each amplitude floor among the variants run, and reports the adjusted Rand index of the phase
-types against the true phases (issue 14: at least 0.7), the mean covering and the number of states (the most
-that the eigengap finds on one demo's own rows; the JSON lists each demo's), the adjusted Rand index with
+types against the true phases (issue 14: at least 0.7), the mean covering and the number of states (the median
+of what the eigengap finds on each demo's own rows; the JSON lists each demo's), the adjusted Rand index with
 ``n_states=3`` (the true number of phases) given, and with the number of states from the eigengap of all
-the demos' rows together (the library's rule until 2026-12-24) or the median of the demos' own numbers
-(``_JointCount``).
+the demos' rows together (the library's rule until 529c35d) or the most of the demos' own numbers (its rule
+from 529c35d until the energy block) (``_JointCount``).
 ``--cache DIR`` keeps every recording's fits there (``.npz``, one folder per version of the segmentation code) and reads them back on the next run,
 so that a new variant is scored in seconds; ``--variants`` scores only the ones named, ``--suites``
 only on the suites named.
@@ -249,8 +271,8 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy", "kmeans_states_20", "kmeans_states_40",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "raw_line_test", "raw_likelihood_test",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_shapes", "speed_block", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
 
@@ -471,6 +493,18 @@ def _path(f: dict[str, Any], labels: np.ndarray, penalty: float = 1.0, tau: floa
     exclusion = int(f["horizon"])
     neighbours = [boundaries.nearest_rows(f["features"], exclusion)] if nearest else None
     return boundaries.regime_paths([np.asarray(labels, dtype=np.intp)], tau, penalty, _min_run(f), neighbours, exclusion)[0]
+
+
+def _window_shapes(f: dict[str, Any]) -> np.ndarray:
+    """Each window's shape: the autoencoder's resampled window less its level and slope, z-normalised (ClaSP's distance)."""
+    from segpromp.segmentation.deep import _z_scored
+    from segpromp.segmentation.features import Windows
+
+    x = np.asarray(f["recording"], dtype=np.float64)
+    windows = Windows(_z_scored([x.reshape(len(x), -1)])[0], int(f["window"]), int(f["stride"]))
+    _, _, shape = windows.parts(np.arange(len(windows)))
+    shape = shape.reshape(len(windows), -1)
+    return shape / np.maximum(np.linalg.norm(shape, axis=1, keepdims=True), 1e-12)
 
 
 def _state_path_of(f: dict[str, Any], labels: np.ndarray, scored_ends: bool = False) -> np.ndarray:
@@ -908,7 +942,41 @@ def _descriptors_one_window(f: dict[str, Any]) -> dict[str, Any]:
     raw = local_descriptors(_z_scored([x]), w0, median_sizes=(4 * w0 + 1,), scales=(f["window"],))[0][:: f["stride"]]
     learned = f["features"][:, : f["n_learned"]]
     rows = min(len(raw), len(learned))
-    features = np.concatenate([learned[:rows], standardised_block(raw[:rows])], axis=1)
+    features = np.concatenate([learned[:rows], standardised_block(raw[:rows]), _energy(f)[:rows]], axis=1)
+    return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
+
+
+#: columns of the library's energy block, the last of its stage-3 rows (one median size and one scale)
+ENERGY_COLUMNS = 2
+
+
+def _energy(f: dict[str, Any]) -> np.ndarray:
+    """The library's energy block of the stage-3 rows (``features.log_energy`` in its own units)."""
+    return f["features"][:, -ENERGY_COLUMNS:]
+
+
+def _without_energy(f: dict[str, Any]) -> np.ndarray:
+    """The library's stage-3 rows without their energy block: the GRU states and the raw descriptors."""
+    return f["features"][:, :-ENERGY_COLUMNS]
+
+
+def _log_speed(f: dict[str, Any]) -> np.ndarray:
+    """``(n, 1)``: the log speed over one window above the noise's, at every window centre (``speed_block``)."""
+    from segpromp.segmentation.deep import _z_scored
+    from segpromp.segmentation.features import noise_level, window_features
+
+    x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])[0]
+    w, d = int(f["window"]), x.shape[1]
+    change = window_features(x, [w])[:, d : 2 * d]  # slope times w: each channel's change across the window
+    floor = math.sqrt(float(np.sum(12.0 * noise_level([x]) ** 2 / w)))
+    return np.log(np.linalg.norm(change, axis=1) + max(floor, 1e-3))[:: f["stride"], None]
+
+
+def _speed_block(f: dict[str, Any]) -> dict[str, Any]:
+    """The stage-3 rows with the log speed over one window above the noise's as another block, clustered again."""
+    speed = _log_speed(f)
+    rows = min(len(speed), len(f["features"]))
+    features = np.concatenate([f["features"][:rows], standardised_block(speed[:rows])], axis=1)
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
@@ -922,7 +990,7 @@ def _log_amplitude_descriptors(f: dict[str, Any], log: str = "second_difference"
     raw = _log_amplitudes(raw, x, log)[0][:: f["stride"]]
     learned = f["features"][:, : f["n_learned"]]
     rows = min(len(raw), len(learned))
-    features = np.concatenate([learned[:rows], standardised_block(raw[:rows])], axis=1)
+    features = np.concatenate([learned[:rows], standardised_block(raw[:rows]), _energy(f)[:rows]], axis=1)
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
@@ -973,7 +1041,7 @@ def _log_amplitudes(raw: list[np.ndarray], scaled: list[np.ndarray], floor: str)
     return out
 
 
-def _log_energy_block(scaled: list[np.ndarray], stride: int) -> np.ndarray:
+def _log_energy_block(scaled: list[np.ndarray], stride: int, median: bool = False, units: bool = False, spread_only: bool = False) -> np.ndarray:
     """A third block for the stage-3 rows: the motion's two amplitudes over all channels together, the
     quadrature amplitude and the spread about the local line (each the root of the channels' squares), as
     ``log(a + ν)`` with ``ν`` the channels' noise levels (first differences, ``median|Δx| / (0.6745 √2)``,
@@ -982,27 +1050,50 @@ def _log_energy_block(scaled: list[np.ndarray], stride: int) -> np.ndarray:
     d = scaled[0].shape[1]
     raw = _library_descriptors(scaled, stride)
     nu = max(float(np.sqrt(np.sum(_noise_level(scaled) ** 2))), 1e-3)
-    energy = [np.stack([np.log(np.sqrt(np.sum(r[:, block] ** 2, axis=1)) + nu) for block in (slice(0, d), slice(3 * d, 4 * d))], axis=1) for r in raw]
-    return standardised_block(np.concatenate([e[::stride] for e in energy]))
+    energy = [np.stack([np.sqrt(np.sum(r[:, block] ** 2, axis=1)) for block in (slice(0, d), slice(3 * d, 4 * d))], axis=1) for r in raw]
+    if median:  # the spread's norm filtered as the amplitude is
+        from segpromp.segmentation.features import running_median
+
+        w0 = max(2, stride)
+        energy = [np.column_stack([e[:, 0], running_median(e[:, 1:], 4 * w0 + 1)[:, 0]]) for e in energy]
+    energy = np.concatenate([np.log(e + nu)[::stride] for e in energy])
+    if spread_only:
+        energy = energy[:, 1:]
+    if units:  # in the log's own units (one e-fold of energy), centred, not z-scored: noise is not magnified
+        return (energy - energy.mean(axis=0)) / math.sqrt(energy.shape[1])
+    return standardised_block(energy)
 
 
 class _LogEnergy(_Recording):
-    """``_Recording`` with ``_log_energy_block`` as a third block of the clustered rows."""
+    """``_Recording`` with its energy block z-scored (``standardised_block``, as the other blocks) instead of in its own units."""
 
     def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
         rows = super()._state_features(scaled, hidden)
-        self.state_features_ = np.concatenate([rows, _log_energy_block(scaled, self.stride_)], axis=1)
+        self.state_features_ = np.concatenate([rows[:, :-ENERGY_COLUMNS], standardised_block(rows[:, -ENERGY_COLUMNS:])], axis=1)
         return self.state_features_
 
 
-def _log_energy_descriptors(f: dict[str, Any]) -> dict[str, Any]:
-    """The stage-3 rows with ``_log_energy_block`` added, clustered again."""
+def _reliability(x: np.ndarray, lag: int) -> np.ndarray:
+    """Each column's share of variance that is not the noise of its estimate: ``1 − ½ mean(Δ²) / var``, ``Δ`` its
+    differences ``lag`` rows apart (clipped to [0, 1])."""
+    if x.shape[0] <= lag:
+        return np.ones(x.shape[1])
+    noise = 0.5 * np.mean((x[lag:] - x[:-lag]) ** 2, axis=0)
+    return np.clip(1.0 - noise / np.maximum(x.var(axis=0), 1e-12), 0.0, 1.0)
+
+
+def _log_energy_descriptors(f: dict[str, Any], speed: bool = False, median: bool = False, units: bool = False, spread_only: bool = False) -> dict[str, Any]:
+    """The stage-3 rows with ``_log_energy_block`` in place of the library's energy block (``speed``: with the log speed of
+    ``_log_speed`` in it), clustered again."""
     from segpromp.segmentation.deep import _z_scored
 
     x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
-    energy = _log_energy_block(x, f["stride"])
+    energy = _log_energy_block(x, f["stride"], median, units, spread_only)
+    if speed:
+        rows = min(len(energy), len(f["features"]))
+        energy = standardised_block(np.concatenate([energy[:rows], _log_speed(f)[:rows]], axis=1))
     rows = min(len(energy), len(f["features"]))
-    features = np.concatenate([f["features"][:rows], energy[:rows]], axis=1)
+    features = np.concatenate([_without_energy(f)[:rows], energy[:rows]], axis=1)
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
@@ -1012,27 +1103,28 @@ class _LogAmplitudes(_Recording):
     floor = "first_difference"
 
     def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
-        learned = super()._state_features(scaled, hidden)[:, : hidden[0].shape[1]]
+        library = super()._state_features(scaled, hidden)
         raw = _log_amplitudes(_library_descriptors(scaled, self.stride_), scaled, self.floor)
-        self.state_features_ = np.concatenate([learned, standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))], axis=1)
+        raw = standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))
+        self.state_features_ = np.concatenate([library[:, : hidden[0].shape[1]], raw, library[:, -ENERGY_COLUMNS:]], axis=1)
         return self.state_features_
 
 
 class _JointCount:
     """Mixin for a fit of several recordings at once with another number of states than the library's
-    (the most that the eigengap finds on one recording's own rows): ``rule="pooled"``, the eigengap of
-    all their rows together (the library's rule until 2026-12-24); ``"median"``, the median of each
-    recording's own number, rounded up."""
+    (the median of what the eigengap finds on each recording's own rows, rounded up): ``rule="pooled"``,
+    the eigengap of all their rows together (the library's rule until 529c35d); ``"most"``, the most of
+    the recordings' own numbers (its rule from 529c35d until the energy block)."""
 
     rule = "pooled"
 
     def _joint_state_count(self, counts: list[int]) -> int | None:
-        return None if self.rule == "pooled" else int(np.ceil(np.median(counts)))
+        return None if self.rule == "pooled" else max(counts)
 
 
 def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[dict[str, float]]]:
     """The 12 grating demonstrations fitted at once, per seed, with the library's rows (floor None), with
-    log amplitudes over each floor, with the log energy block (``"energy"``) and with ``nearest_windows=True`` (``"nearest_windows"``): the adjusted Rand index of the phase types against the true phases
+    log amplitudes over each floor, with the energy block z-scored (``"energy"``), with ``nearest_windows=True`` (``"nearest_windows"``) and with both (``"energy_nearest"``): the adjusted Rand index of the phase types against the true phases
     (also with ``n_states=3`` given), the mean covering, the number of states."""
     from segpromp.datasets import real
 
@@ -1045,15 +1137,15 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
     out: dict[str, list[dict[str, float]]] = {}
     for floor in floors:
         for seed in seeds:
-            model = _Recording if floor in (None, "nearest_windows") else _LogEnergy if floor == "energy" else type("_Floored", (_LogAmplitudes,), {"floor": floor})
-            extra = {"nearest_windows": True} if floor == "nearest_windows" else {}
+            model = _Recording if floor in (None, "nearest_windows") else _LogEnergy if floor in ("energy", "energy_nearest") else type("_Floored", (_LogAmplitudes,), {"floor": floor})
+            extra = {"nearest_windows": True} if floor in ("nearest_windows", "energy_nearest") else {}
             seg = model(random_state=seed, verbose=False, **extra).fit(data.demos)
             three = model(n_states=3, random_state=seed, verbose=False, **extra).fit(data.demos)  # the true number of phases, given
             entry = {"adjusted_rand": float(adjusted_rand(truth, np.concatenate(seg.labels_))),
                      "covering": mean_covering(seg), "n_states": int(seg.n_states_),
                      "adjusted_rand_3_states": float(adjusted_rand(truth, np.concatenate(three.labels_)))}
             entry["recording_n_states"] = [int(k) for k in seg.spectral_info_["recording_n_states"]]
-            for rule in ("pooled", "median"):
+            for rule in ("pooled", "most"):
                 other = type("_Counted", (_JointCount, model), {"rule": rule})(random_state=seed, verbose=False, **extra).fit(data.demos)
                 entry[f"adjusted_rand_{rule}_count"] = float(adjusted_rand(truth, np.concatenate(other.labels_)))
                 entry[f"covering_{rule}_count"] = mean_covering(other)
@@ -1190,6 +1282,8 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "soft", _soft_counts(f))
     if name == "nearest_windows":
         return _path(f, f["labels"], nearest=True)
+    if name == "nearest_shapes":
+        return _path(dict(f, features=_window_shapes(f)), f["labels"], nearest=True)
     if name in ("neighbour_code", "neighbour_code_2h"):
         exclusion = _min_run(f) * (2 if name == "neighbour_code_2h" else 1)
         return regime_codes.neighbour_regime_path(f["labels"], f["features"], 0.5 * f["horizon"], _min_run(f), exclusion)
@@ -1258,15 +1352,31 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
     if name == "descriptors_fundamental":
         g = _descriptors_fundamental(f)
         return _path(g, g["labels"]) if g is not f else _current_path(f)
+    if name == "speed_block":
+        g = _speed_block(f)
+        return _path(g, g["labels"])
     if name == "descriptors_one_window":
         g = _descriptors_one_window(f)
         return _path(g, g["labels"])
     if name in LOG_AMPLITUDES:
         g = _log_amplitude_descriptors(f, LOG_AMPLITUDES[name])
         return _path(g, g["labels"])
-    if name == "log_energy":
+    if name in ("log_energy_reliable", "all_reliable"):
         g = _log_energy_descriptors(f)
+        h, n_old = int(f["horizon"]), f["features"].shape[1]
+        weights = np.sqrt(_reliability(g["features"], h))
+        if name == "log_energy_reliable":
+            weights[:n_old] = 1.0
+        features = g["features"] * weights
+        g = dict(g, features=features, labels=cluster_states(features, None, 0)[0])
         return _path(g, g["labels"])
+    if name == "without_energy":
+        features = _without_energy(f)
+        g = dict(f, features=features, labels=cluster_states(features, None, 0)[0])
+        return _path(g, g["labels"])
+    if name in ("log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "log_spread", "log_spread_median"):
+        g = _log_energy_descriptors(f, speed=name == "log_energy_speed", median="median" in name, units=name.endswith("_units"), spread_only=name.startswith("log_spread"))
+        return _path(g, g["labels"], nearest=name == "log_energy_nearest")
     if name == "no_temporal_edges":
         return _path(f, _clustered_with(f, temporal=False))
     if name == "step_or_ramp_merge":
@@ -1432,6 +1542,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     chosen = _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH))
     floors = [*dict.fromkeys(LOG_AMPLITUDES[v] for v in args.variants if LOG_AMPLITUDES.get(v, "first_difference") != "first_difference")] + (["energy"] if "log_energy" in args.variants else [])
     floors += ["nearest_windows"] if "nearest_windows" in args.variants else []
+    floors += ["energy_nearest"] if "log_energy_nearest" in args.variants else []
     joint = grating_joint(args.seeds, [None, *floors]) if args.grating_joint else {}
     out = emit({"quick": args.quick, "seeds": args.seeds, "variants": results, "by_seed": by_seed, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),
@@ -1452,8 +1563,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                      + ", covering " + " / ".join(f"{r['covering']:.3f}" for r in runs) + ", states " + " / ".join(str(r["n_states"]) for r in runs)
                      + "; with 3 states given, ARI " + " / ".join(f"{r['adjusted_rand_3_states']:.3f}" for r in runs)
                      + "; states from all rows' eigengap (the previous rule), ARI " + " / ".join(f"{r['adjusted_rand_pooled_count']:.3f}" for r in runs)
-                     + " with " + " / ".join(str(r["n_states_pooled_count"]) for r in runs) + " states; with the median of the demos' own numbers, ARI "
-                     + " / ".join(f"{r['adjusted_rand_median_count']:.3f}" for r in runs) + " with " + " / ".join(str(r["n_states_median_count"]) for r in runs) + " states")
+                     + " with " + " / ".join(str(r["n_states_pooled_count"]) for r in runs) + " states; with the most of the demos' own numbers, ARI "
+                     + " / ".join(f"{r['adjusted_rand_most_count']:.3f}" for r in runs) + " with " + " / ".join(str(r["n_states_most_count"]) for r in runs) + " states")
     emit_table(table, args.out)
     return out
 
