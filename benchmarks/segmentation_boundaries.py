@@ -139,7 +139,8 @@ is kept, and each variant below replaces only what turns them into change points
   ``1 − ½ mean(Δ_h²) / var`` (``Δ_h`` its differences one window, ``h`` rows, apart: two windows that share no
   sample), so that an energy that only carries noise weighs nothing and one that tells phases apart weighs
   as a block; ``all_reliable``: the same, the GRU and raw blocks weighted column by column too;
-  ``log_energy_speed``: ``log_energy`` with a third column in its block, the log speed of ``speed_block``.
+  ``log_energy_speed``: ``log_energy`` with a third column in its block, the log speed of ``speed_block``;
+  ``energy_speed``: the library's block with that third column, in the log's units as the block.
   ``linear_amplitudes``: the amplitudes linear (the library's rows until it adopted the
   first differences' floor), clustered again; ``reclustered``: the library's own rows clustered again the
   same way (the control: the clustering's seed is not the fit's);
@@ -271,7 +272,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy", "kmeans_states_20", "kmeans_states_40",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
             "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_shapes", "speed_block", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
@@ -1369,6 +1370,13 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
             weights[:n_old] = 1.0
         features = g["features"] * weights
         g = dict(g, features=features, labels=cluster_states(features, None, 0)[0])
+        return _path(g, g["labels"])
+    if name == "energy_speed":
+        speed = _log_speed(f)
+        rows = min(len(speed), len(f["features"]))
+        energy = np.concatenate([_energy(f)[:rows] * math.sqrt(ENERGY_COLUMNS), speed[:rows] - speed[:rows].mean()], axis=1) / math.sqrt(ENERGY_COLUMNS + 1)
+        features = np.concatenate([_without_energy(f)[:rows], energy], axis=1)
+        g = dict(f, features=features, labels=cluster_states(features, None, 0)[0])
         return _path(g, g["labels"])
     if name == "without_energy":
         features = _without_energy(f)

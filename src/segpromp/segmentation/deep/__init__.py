@@ -122,11 +122,11 @@ class DeepSegmenter(BaseSegmenter):
         sample with it) in the boundary criterion, inside its phase or not: ClaSP's signal, which
         tells apart phases whose windows pass through the same states in the same shares (a
         recording of repeated patterns, one shape per segment). Off by default: over
-        ``random_state`` 0-2 it raised TSSB from 0.684 to 0.740 and synthetic_wide from 0.761 to
-        0.774, but lowered grating from 0.840 to 0.817 and BasicMotions from 0.888 to 0.877, and
-        the 12 grating demos fitted at once lose their common phase types (ARI 0.89-0.90 to
-        0.38-0.71); chosen suite by suite on the other five, its held-out sum is 4.661 against
-        4.678 off (``benchmarks/segmentation_boundaries.py --seeds 0 1 2 --variants current
+        ``random_state`` 0-2 it raised TSSB from 0.700 to 0.748 and synthetic_wide from 0.753 to
+        0.762, but lowered grating from 0.875 to 0.857 and BasicMotions from 0.891 to 0.878, and
+        the 12 grating demos fitted at once lose part of their common phase types (ARI 0.89-0.91
+        to 0.53-0.78); chosen suite by suite on the other five, its held-out sum is 4.700 against
+        4.721 off (``benchmarks/segmentation_boundaries.py --seeds 0 1 2 --variants current
         nearest_windows --grating-joint``). The search is then quadratic in the state switches.
     latent_dim : int
         Size of the autoencoder's embedding ``f(x)``.
