@@ -159,7 +159,7 @@ def test_log_amplitudes_are_the_log_of_amplitude_plus_noise_the_rest_unchanged()
     np.testing.assert_array_equal(logged[:, others], linear[:, others])
 
 
-def _two_tempo_recording(seed: int) -> np.ndarray:
+def _quiet_then_loud(seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     t = np.arange(3000)
     x = np.where(t < 1500, 0.2, 2.0) * np.sin(2 * np.pi * t / 50)
@@ -167,7 +167,7 @@ def _two_tempo_recording(seed: int) -> np.ndarray:
 
 
 def test_log_energy_of_one_channel_is_its_log_amplitudes() -> None:
-    recordings = [_two_tempo_recording(0)[:, None], _two_tempo_recording(1)[::-1, None]]
+    recordings = [_quiet_then_loud(0)[:, None], _quiet_then_loud(1)[::-1, None]]
     args = dict(w0=10, median_sizes=(41, 81), scales=(20, 40))
     logged = np.concatenate(local_descriptors(recordings, **args, log_amplitudes=True))
     energy = np.concatenate(log_energy(recordings, **args))
@@ -179,7 +179,7 @@ def test_log_energy_of_one_channel_is_its_log_amplitudes() -> None:
 @given(st.floats(0.2, 100.0), st.floats(0.0, 2 * np.pi))  # above the floor of 0.001 on the noise
 def test_log_energy_is_shifted_by_the_log_of_a_scale_and_blind_to_the_direction(scale: float, angle: float) -> None:
     # the motion along one channel, or along any direction of two (the same recording, rotated)
-    x = _two_tempo_recording(2)
+    x = _quiet_then_loud(2)
     args = dict(w0=10, median_sizes=(41,), scales=(20,))
     (one,) = log_energy([x[:, None]], **args)
     (turned,) = log_energy([scale * np.column_stack([np.cos(angle) * x, np.sin(angle) * x])], **args)
