@@ -1048,15 +1048,13 @@ def _log_energy_block(scaled: list[np.ndarray], stride: int, median: bool = Fals
     ``log(a + ν)`` with ``ν`` the channels' noise levels (first differences, ``median|Δx| / (0.6745 √2)``,
     root of the squares, at least 0.001): how much the body moves, on a ratio scale, without magnifying a
     channel that only carries noise."""
-    d = scaled[0].shape[1]
-    raw = _library_descriptors(scaled, stride)
-    nu = max(float(np.sqrt(np.sum(_noise_level(scaled) ** 2))), 1e-3)
-    energy = [np.stack([np.sqrt(np.sum(r[:, block] ** 2, axis=1)) for block in (slice(0, d), slice(3 * d, 4 * d))], axis=1) for r in raw]
-    if median:  # the spread's norm filtered as the amplitude is
-        from segpromp.segmentation.features import running_median
+    from segpromp.segmentation.features import amplitude_norms, running_median
 
-        w0 = max(2, stride)
+    w0 = max(2, stride)
+    energy = amplitude_norms(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))  # the library's, before its log
+    if median:  # the spread's norm filtered as the amplitude is
         energy = [np.column_stack([e[:, 0], running_median(e[:, 1:], 4 * w0 + 1)[:, 0]]) for e in energy]
+    nu = max(float(np.linalg.norm(_noise_level(scaled))), 1e-3)
     energy = np.concatenate([np.log(e + nu)[::stride] for e in energy])
     if spread_only:
         energy = energy[:, 1:]

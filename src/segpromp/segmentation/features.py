@@ -6,7 +6,7 @@
 * :func:`window_features`, :func:`quadrature_amplitude` and :func:`local_descriptors`:
   per-step level, slope, spread and phase-invariant amplitude of every channel, the amplitudes
   optionally on a log scale above :func:`noise_level`; :func:`log_energy`: the same amplitudes
-  over all channels together, how much the whole body moves;
+  over all channels together, how much the whole body moves (:func:`amplitude_norms` before the log);
 * :class:`Windows`: the resampled, phase-invariant windows the autoencoder reads;
 * :func:`standardised_block`: a feature block scaled to a total variance of 1.
 
@@ -34,6 +34,7 @@ __all__ = [
     "noise_level",
     "local_descriptors",
     "log_energy",
+    "amplitude_norms",
     "standardised_block",
     "Windows",
 ]
@@ -354,16 +355,22 @@ def log_energy(scaled: list[np.ndarray], w0: int, median_sizes: Any, scales: Any
     -------
     list of ndarray, each (T_i, len(median_sizes) + len(scales))
     """
+    nu = max(float(np.linalg.norm(noise_level(scaled))), 1e-3)
+    return [np.log(norms + nu) for norms in amplitude_norms(scaled, w0, median_sizes, scales)]
+
+
+def amplitude_norms(scaled: list[np.ndarray], w0: int, median_sizes: Any, scales: Any) -> list[np.ndarray]:
+    """The amplitudes of :func:`local_descriptors` (linear), each the root of the channels' squares (:func:`log_energy` before its log).
+
+    Returns
+    -------
+    list of ndarray, each (T_i, len(median_sizes) + len(scales))
+    """
     d = scaled[0].shape[1]
     n_medians, n_scales = len(median_sizes), len(scales)
     # local_descriptors' blocks of d columns: the medians, then level, slope, spread at each scale
     amplitudes = [*range(n_medians), *(n_medians + 3 * s + 2 for s in range(n_scales))]
-    nu = max(float(np.linalg.norm(noise_level(scaled))), 1e-3)
-    out = []
-    for rows in local_descriptors(scaled, w0, median_sizes, scales):
-        norms = np.linalg.norm(rows.reshape(rows.shape[0], -1, d)[:, amplitudes], axis=2)
-        out.append(np.log(norms + nu))
-    return out
+    return [np.linalg.norm(rows.reshape(rows.shape[0], -1, d)[:, amplitudes], axis=2) for rows in local_descriptors(scaled, w0, median_sizes, scales)]
 
 
 def standardised_block(features: np.ndarray) -> np.ndarray:
