@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from segpromp.exceptions import ValidationError
-from segpromp.segmentation.features import Windows, dominant_period, fundamental_period, local_descriptors, log_energy, noise_level, standardised_block
+from segpromp.segmentation.features import MIN_WINDOW, Windows, dominant_period, fundamental_period, local_descriptors, log_energy, noise_level, standardised_block
 
 
 @settings(max_examples=25, deadline=None)
@@ -51,6 +53,20 @@ def test_no_period_in_one_smooth_reach_beyond_the_false_alarm_level() -> None:
             found.append(period)
     assert len(found) <= 2 * 0.01 * 300  # twice the family-wise level (a binomial mean of 3)
     assert all(p < MIN_WINDOW for p in found)  # noise near the Nyquist frequency, not the reach
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_moves_between_holds_are_not_a_period(seed: int) -> None:
+    """Minimum-jerk moves between holds (a pick-and-place recording): their spectrum falls off faster
+    than red noise's, so its ratio to red noise is highest at the lowest frequency tested, four cycles
+    per recording, where the spectrum still rises towards lower frequencies; that is no spectral
+    line. (Without the peak requirement, a period of a quarter of the recording in 3 of these 6.)"""
+    import segpromp as sp
+
+    n_steps = (1_000, 10_000)[seed % 2]
+    y, _ = sp.datasets.synthetic_task(n_steps, 8, n_dims=5, noise_level=0.01, period_range=(2.0, 50.0), kinds=("hold", "reach"), random_state=seed)
+    period = dominant_period([y])
+    assert period is None or period < MIN_WINDOW
 
 
 def test_the_strokes_of_short_demonstrations_are_not_a_period() -> None:
@@ -217,3 +233,17 @@ def test_windows_of_one_oscillation_are_closer_to_each_other_than_to_another() -
 def test_standardised_block_has_unit_total_variance() -> None:
     x = np.random.default_rng(0).normal(5.0, [1.0, 10.0, 100.0], (500, 3))
     assert standardised_block(x).var(axis=0).sum() == pytest.approx(1.0)
+
+
+
+@pytest.mark.parametrize("level", [0.3, np.pi, -7.1])
+def test_a_channel_held_exactly_still_does_not_change_the_period(level: float) -> None:
+    """A channel that never moves (a closed gripper, noise-free data) at a level whose std is a rounding error
+    (1e-16, not 0) is constant, as one held at 0: it neither hides the other channels' period nor warns."""
+    rng = np.random.default_rng(3)
+    t = np.arange(3000)
+    moving = np.c_[np.sin(2 * np.pi * t / 40), np.sin(2 * np.pi * t / 120)] + 0.1 * rng.standard_normal((t.size, 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert dominant_period([np.c_[moving, np.full(t.size, level)]]) == dominant_period([np.c_[moving, np.zeros(t.size)]]) == dominant_period([moving])
+        assert fundamental_period([np.c_[moving, np.full(t.size, level)]]) == fundamental_period([moving])

@@ -87,6 +87,21 @@ def test_synthetic_task_states_recur_with_their_own_motion() -> None:
             assert all(np.ptp(p, axis=0).max() > 0.2 for p in parts)
 
 
+def test_synthetic_task_with_the_kinds_given_moves_between_holds() -> None:
+    """``kinds=("hold", "reach")``: two states that alternate, a pick-and-place recording."""
+    from segpromp.datasets import synthetic_task
+
+    y, truth = synthetic_task(n_steps=6_000, n_segments=15, n_dims=4, noise_level=0.0, period_range=(2.0, 50.0), kinds=("hold", "reach"), random_state=1)
+    assert truth.kinds == ["hold", "reach"] and set(truth.labels.tolist()) == {0, 1}
+    assert [s for _, _, s in truth.segments][:2] in ([0, 1], [1, 0]) and truth.change_points.size == 14
+    for a, b, s in truth.segments:
+        moved = np.ptp(truth.clean[a:b], axis=0).max()
+        assert moved == 0 if s == 0 else moved > 0
+    np.testing.assert_array_equal(y, truth.clean)
+    reaches = synthetic_task(n_steps=6_000, n_segments=15, n_dims=4, period_range=(2.0, 50.0), kinds=("reach", "reach"), random_state=1)[1]
+    assert reaches.kinds == ["reach", "reach"]
+
+
 def test_synthetic_task_bad_parameters() -> None:
     from segpromp.datasets import synthetic_task
 
@@ -98,6 +113,12 @@ def test_synthetic_task_bad_parameters() -> None:
         synthetic_task(period_range=(50.0,))
     with pytest.raises(ValidationError, match="n_states"):
         synthetic_task(n_states=1)
+    with pytest.raises(ValidationError, match="kinds"):
+        synthetic_task(kinds=("hold", "jump"))
+    with pytest.raises(ValidationError, match="kinds"):
+        synthetic_task(kinds=())
+    with pytest.raises(ValidationError, match="n_states must be the number of kinds"):
+        synthetic_task(n_states=3, kinds=("hold", "reach"))
 
 
 @given(st.integers(0, 2**31 - 1), st.booleans())

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -145,15 +145,17 @@ def synthetic_task(
     n_steps: int = 20_000,
     n_segments: int = 10,
     n_dims: int = 7,
-    n_states: int = 4,
+    n_states: int | None = None,
     noise_level: float = 0.02,
     period_range: tuple[float, float] = (20.0, 200.0),
     random_state: Any = None,
+    kinds: Sequence[str] | None = None,
 ) -> tuple[np.ndarray, TaskTruth]:
     """A long multi-dimensional recording made of many phases of a few recurring states.
 
     ``n_states`` states are dealt the kinds of ``STATE_KINDS`` in a random order
-    (cycling when there are more than four), each with parameters fixed for the state:
+    (cycling when there are more than four), or the ``kinds`` given, each with parameters
+    fixed for the state:
 
     * ``reach``: a minimum-jerk move to a new target, drawn per instance uniformly in
       ``[-d, d]^D`` (``d`` the state's reach, ``U(0.5, 1.5)``);
@@ -177,13 +179,18 @@ def synthetic_task(
         Number of segments (phases).
     n_dims : int
         Number of channels ``D`` (at least 2: a circle needs a plane).
-    n_states : int
-        Number of distinct states (at least 2, at most ``n_segments`` unless that is 1).
+    n_states : int, optional
+        Number of distinct states (at least 2, at most ``n_segments`` unless that is 1); when
+        None, as many as ``kinds``, or 4.
     noise_level : float
         Standard deviation of the observation noise.
     period_range : (float, float)
         Smallest and largest period of the oscillations and circles, in steps.
     random_state : None, int or RandomState
+    kinds : sequence of str, optional
+        The kind of each state, from ``STATE_KINDS`` (a kind may recur: two kinds of reach
+        differ in their reach); e.g. ``("hold", "reach")``: moves between holds, as a
+        pick-and-place recording. When None, dealt at random.
 
     Returns
     -------
@@ -193,6 +200,13 @@ def synthetic_task(
     n_steps = check_int(n_steps, "n_steps", minimum=2)
     n_segments = check_int(n_segments, "n_segments", minimum=1)
     n_dims = check_int(n_dims, "n_dims", minimum=2)
+    if kinds is not None:
+        kinds = list(kinds) if not isinstance(kinds, str) else [kinds]
+        if not kinds or any(kind not in STATE_KINDS for kind in kinds):
+            raise ValidationError(f"kinds must be a sequence of state kinds from {STATE_KINDS}, got {kinds!r}")
+        if n_states is not None and n_states != len(kinds):
+            raise ValidationError(f"n_states must be the number of kinds given ({len(kinds)}), got {n_states!r}")
+    n_states = (4 if kinds is None else len(kinds)) if n_states is None else n_states
     n_states = check_int(n_states, "n_states", minimum=1 if n_segments == 1 else 2, maximum=max(2, n_segments))
     noise_level = check_real(noise_level, "noise_level", minimum=0.0)
     if np.ndim(period_range) != 1 or np.size(period_range) != 2:
@@ -207,7 +221,8 @@ def synthetic_task(
         )
     rng = check_random_state(random_state)
 
-    kinds = [STATE_KINDS[i % len(STATE_KINDS)] for i in rng.permutation(max(n_states, len(STATE_KINDS)))][:n_states]
+    if kinds is None:
+        kinds = [STATE_KINDS[i % len(STATE_KINDS)] for i in rng.permutation(max(n_states, len(STATE_KINDS)))][:n_states]
     params = []
     for kind in kinds:
         params.append({

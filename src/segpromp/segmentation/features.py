@@ -171,7 +171,11 @@ def _red_noise_period(x: np.ndarray, alpha: float, smoothing: int) -> float | No
     if test is None or not np.any(test.tested):
         return None
     threshold = chi2.isf(alpha / np.count_nonzero(test.tested), test.dof) / test.dof
-    ratio = np.where(test.tested, test.ratio, 0.0)
+    # a line is a peak of the spectrum: where the spectrum still rises towards lower frequencies, the
+    # ratio only measures how much steeper than red noise it is (smooth strokes between holds)
+    width = 2 * smoothing + 1
+    below = test.power[np.maximum(np.arange(test.power.size) - width, 1)]
+    ratio = np.where(test.tested & (test.power > below), test.ratio, 0.0)
     best = int(np.argmax(ratio))
     return 1.0 / test.freqs[best] if ratio[best] > threshold else None
 
@@ -180,20 +184,23 @@ class _RedNoiseRatio(NamedTuple):
     """The smoothed periodogram over the red-noise spectrum, channels averaged (see :func:`dominant_period`).
 
     Under the null, ``ratio`` follows ``χ²_dof / dof`` at every frequency of ``freqs`` (cycles per
-    step); ``tested`` marks the frequencies clear of the zero frequency and of the taper's main lobe.
+    step); ``tested`` marks the frequencies clear of the zero frequency and of the taper's main lobe;
+    ``power`` is the smoothed periodogram itself, channels averaged.
     """
 
     freqs: np.ndarray
     ratio: np.ndarray
     dof: float
     tested: np.ndarray
+    power: np.ndarray
 
 
 def _red_noise_ratio(x: np.ndarray, smoothing: int = 2) -> _RedNoiseRatio | None:
     """:func:`dominant_period`'s statistic for one recording ``(T, D)``; None without a varying channel."""
     n = x.shape[0]
-    spread = x.std(axis=0)
-    z = (x[:, spread > 0] - x[:, spread > 0].mean(axis=0)) / spread[spread > 0]
+    # a channel that takes one value is constant: its std can be a rounding error (1e-16), not 0
+    varying = x[:, np.ptp(x, axis=0) > 0]
+    z = (varying - varying.mean(axis=0)) / varying.std(axis=0)
     if z.shape[1] == 0 or n < 4:
         return None
     freqs = np.fft.rfftfreq(n)
@@ -207,7 +214,7 @@ def _red_noise_ratio(x: np.ndarray, smoothing: int = 2) -> _RedNoiseRatio | None
     # squared correlation of two tapered ordinates k bins apart, and what it does to a sum of `width`
     overlap = np.abs(np.fft.rfft(taper**2)[1:width]) ** 2 / energy**2
     inflation = 1.0 + 2.0 * np.sum((width - np.arange(1, overlap.size + 1)) * overlap) / width
-    return _RedNoiseRatio(freqs, (power / null).mean(axis=1), 2 * width * z.shape[1] / inflation, freqs >= (smoothing + 2) / n)
+    return _RedNoiseRatio(freqs, (power / null).mean(axis=1), 2 * width * z.shape[1] / inflation, freqs >= (smoothing + 2) / n, power.mean(axis=1))
 
 
 def _moving_sums(x: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
