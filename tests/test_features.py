@@ -55,16 +55,17 @@ def test_no_period_in_one_smooth_reach_beyond_the_false_alarm_level() -> None:
     assert all(p < MIN_WINDOW for p in found)  # noise near the Nyquist frequency, not the reach
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_moves_between_holds_are_not_a_period(seed: int) -> None:
+@pytest.mark.parametrize("n_steps, n_segments, n_dims", [(1_000, 8, 5), (10_000, 8, 5), (30_000, 30, 26)])
+@pytest.mark.parametrize("seed", range(3))
+def test_moves_between_holds_are_not_a_period(n_steps: int, n_segments: int, n_dims: int, seed: int) -> None:
     """Minimum-jerk moves between holds (a pick-and-place recording): their spectrum falls off faster
-    than red noise's, so its ratio to red noise is highest at the lowest frequency tested, four cycles
-    per recording, where the spectrum still rises towards lower frequencies; that is no spectral
-    line. (Without the peak requirement, a period of a quarter of the recording in 3 of these 6.)"""
+    than red noise's, so its ratio to red noise is highest at the lowest frequencies tested, where the
+    spectrum still rises towards lower frequencies; that is no spectral line. Without the peak
+    requirement, a period of a quarter of the recording in 4 of these 9; with a peak compared with the
+    bins below the frequencies tested (the taper's main lobe), still in 1."""
     import segpromp as sp
 
-    n_steps = (1_000, 10_000)[seed % 2]
-    y, _ = sp.datasets.synthetic_task(n_steps, 8, n_dims=5, noise_level=0.01, period_range=(2.0, 50.0), kinds=("hold", "reach"), random_state=seed)
+    y, _ = sp.datasets.synthetic_task(n_steps, n_segments, n_dims=n_dims, noise_level=0.01, period_range=(2.0, 50.0), kinds=("hold", "reach"), random_state=seed)
     period = dominant_period([y])
     assert period is None or period < MIN_WINDOW
 

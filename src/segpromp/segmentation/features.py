@@ -61,11 +61,14 @@ def dominant_period(recordings: list[np.ndarray], alpha: float = 0.01, smoothing
     A frequency is a periodicity where the ratio clears the ``1 − alpha / F`` quantile
     (Bonferroni over the ``F`` frequencies tested: from ``smoothing + 2`` cycles per recording
     up, where the smoothing band stays clear of the zero frequency and of the taper's main
-    lobe around it, into which a tapered recording's mean leaks); the
-    period is that of the largest ratio, resolved to within the smoothing band (its frequency
+    lobe around it, into which a tapered recording's mean leaks) and the smoothed periodogram
+    is a peak there, higher than one smoothing band (``2 smoothing + 1`` bins) below, among the
+    frequencies tested: a spectrum that falls off faster than red noise's (smooth strokes between
+    holds) has its largest ratio where it still rises towards lower frequencies, which is no line.
+    The period is that of the largest such ratio, resolved to within the smoothing band (its frequency
     to within ``(smoothing + 0.5) / T``). With several recordings, the median of the
-    periods found. A smooth motion without oscillation, or a slow one seen for fewer cycles
-    than the smoothing band resolves, has none: None.
+    periods found. A smooth motion without oscillation, or a slow one seen for fewer than
+    ``3 smoothing + 3`` cycles (9), has none: None.
 
     Parameters
     ----------
@@ -171,11 +174,15 @@ def _red_noise_period(x: np.ndarray, alpha: float, smoothing: int) -> float | No
     if test is None or not np.any(test.tested):
         return None
     threshold = chi2.isf(alpha / np.count_nonzero(test.tested), test.dof) / test.dof
-    # a line is a peak of the spectrum: where the spectrum still rises towards lower frequencies, the
-    # ratio only measures how much steeper than red noise it is (smooth strokes between holds)
+    # a line is a peak of the spectrum, higher than one smoothing band below it, among the frequencies
+    # tested: where the spectrum still rises towards lower frequencies, the ratio only measures how much
+    # steeper than red noise it is (smooth strokes between holds)
     width = 2 * smoothing + 1
-    below = test.power[np.maximum(np.arange(test.power.size) - width, 1)]
-    ratio = np.where(test.tested & (test.power > below), test.ratio, 0.0)
+    below = np.arange(test.power.size) - width
+    peak = np.zeros(test.power.size, dtype=bool)
+    resolved = below >= np.argmax(test.tested)
+    peak[resolved] = test.power[resolved] > test.power[below[resolved]]
+    ratio = np.where(test.tested & peak, test.ratio, 0.0)
     best = int(np.argmax(ratio))
     return 1.0 / test.freqs[best] if ratio[best] > threshold else None
 
