@@ -14,6 +14,11 @@ paper's Algorithm 3), ClaSP (claspy ``BinaryClaSPSegmentation()`` defaults) and 
   kinds issue 14 names: 3 000 steps, 12-D, 6 segments of 4 states (short exercise sequences);
   20 000 steps, 20-D, 15 segments of 5 states (motion capture); 60 000 steps, 26-D,
   40 segments of 6 states (long bimanual manipulation); seeds 0, 1 and 2 each.
+* ``reach_hold``: ``synthetic_task(kinds=("hold", "reach"))``, minimum-jerk moves between holds, as
+  a pick-and-place or kinesthetic-teaching recording without any oscillation (added on 2026-12-24,
+  after every default had been chosen: no default was fixed on it): 3 000 steps, 7-D,
+  8 segments; 10 000 steps, 12-D, 16 segments; 30 000 steps, 26-D, 30 segments; segments of at
+  least 100 steps (``period_range=(2, 50)``); seeds 0, 1 and 2 each.
 
 Each method sees one recording at a time; scores are the TSSB's covering and F1 (margin 1 %),
 means over the suite, the change points found against the true number (summed over the suite,
@@ -30,7 +35,7 @@ Prints one JSON document and a Markdown table; ``--out FILE.json`` also writes t
 ``--deep-seeds K`` (default 3) also runs DeepSegmenter with ``random_state`` 1 .. K-1 and
 reports the spread of its covering (the table's row is ``random_state=0``).
 
-Usage: ``python benchmarks/segmentation.py [--quick] [--scale] [--deep-seeds K] [--suites paper grating tssb basicmotions synthetic synthetic_wide] [--methods ...] [--out FILE.json]``
+Usage: ``python benchmarks/segmentation.py [--quick] [--scale] [--deep-seeds K] [--suites paper grating tssb basicmotions synthetic synthetic_wide reach_hold] [--methods ...] [--out FILE.json]``
 """
 
 from __future__ import annotations
@@ -50,10 +55,17 @@ import segpromp as sp
 from segpromp.datasets import real
 from segpromp.segmentation.metrics import adjusted_rand, covering, f1_score
 
-SUITES = ("paper", "grating", "tssb", "basicmotions", "synthetic", "synthetic_wide")
+SUITES = ("paper", "grating", "tssb", "basicmotions", "synthetic", "synthetic_wide", "reach_hold")
 SYNTHETIC = ((5_000, 5), (20_000, 10), (100_000, 32))
 #: (steps, segments, channels, states) of the synthetic_wide recordings
 SYNTHETIC_WIDE = ((3_000, 6, 12, 4), (20_000, 15, 20, 5), (60_000, 40, 26, 6))
+#: (steps, segments, channels) of the reach_hold recordings
+REACH_HOLD = ((3_000, 8, 7), (10_000, 16, 12), (30_000, 30, 26))
+
+
+def reach_hold(n_steps: int, n_segments: int, n_dims: int, seed: int) -> tuple[np.ndarray, Any]:
+    """One ``reach_hold`` recording and its truth: minimum-jerk moves between holds."""
+    return sp.datasets.synthetic_task(n_steps, n_segments, n_dims=n_dims, period_range=(2.0, 50.0), kinds=("hold", "reach"), random_state=seed)
 METHODS = ("deep", "spectral", "peaks_kmeans", "clasp", "ruptures_rbf")
 #: run only when named: SpectralSegmenter with its amplitudes linear (the library's until 2026-12-24)
 EXTRA_METHODS = ("spectral_linear_amplitudes",)
@@ -98,6 +110,13 @@ def load_suite(name: str, quick: bool) -> list[tuple[str, np.ndarray, np.ndarray
         for n_steps, n_segments, n_dims, n_states in SYNTHETIC_WIDE[:2] if quick else SYNTHETIC_WIDE:
             for seed in range(1 if quick else 3):
                 y, truth = sp.datasets.synthetic_task(n_steps, n_segments, n_dims=n_dims, n_states=n_states, random_state=seed)
+                out.append((f"D{n_dims}_T{n_steps}_seed{seed}", y, truth.change_points))
+        return out
+    if name == "reach_hold":
+        out = []
+        for n_steps, n_segments, n_dims in REACH_HOLD[:2] if quick else REACH_HOLD:
+            for seed in range(1 if quick else 3):
+                y, truth = reach_hold(n_steps, n_segments, n_dims, seed)
                 out.append((f"D{n_dims}_T{n_steps}_seed{seed}", y, truth.change_points))
         return out
     raise ValueError(f"unknown suite {name!r}")

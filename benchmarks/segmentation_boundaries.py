@@ -1,6 +1,6 @@
 """Issue 14 experiments: other boundary stages on DeepSegmenter's own features, every suite.
 
-DeepSegmenter (``random_state=0``) is fitted once per recording of the six suites of
+DeepSegmenter (``random_state=0``) is fitted once per recording of the seven suites of
 ``segmentation.py``; its stage-3 output (the clustered window features and the window states)
 is kept, and each variant below replaces only what turns them into change points:
 
@@ -1427,7 +1427,8 @@ def _true_state_count(suite: str, name: str, truth: np.ndarray) -> int:
 
     Paper: one per distinct obstacle factor (overlaps multiply) and the undisturbed sine; grating:
     reach, grate, back; TSSB: every segment its own (its segments come from distinct classes);
-    BasicMotions: the distinct activities; synthetic_task: the generator's distinct states that occur.
+    BasicMotions: the distinct activities; synthetic_task: the generator's distinct states that occur;
+    reach_hold: two, holds and moves.
     """
     from segmentation import SYNTHETIC, SYNTHETIC_WIDE
 
@@ -1439,6 +1440,8 @@ def _true_state_count(suite: str, name: str, truth: np.ndarray) -> int:
         count = np.size(truth) + 1
     elif suite == "basicmotions":
         count = _basicmotions_activity_counts()[name]
+    elif suite == "reach_hold":
+        count = 2
     elif suite == "synthetic":
         steps, seed = name.removeprefix("T").split("_seed")
         labels = sp.datasets.synthetic_task(int(steps), dict(SYNTHETIC)[int(steps)], n_dims=7, random_state=int(seed))[1].labels

@@ -169,6 +169,24 @@ def test_window_is_the_period_at_which_a_pattern_repeats() -> None:
     assert seg.window_ == pytest.approx(60, abs=1)
 
 
+def test_window_without_a_period_is_the_time_the_motion_takes_to_leave_its_noise() -> None:
+    """Moves between holds have no period: the window is :func:`motion_scale` of the z-scored recording,
+    and played twice as slowly, about twice as long (a length from the signal, not from the recording)."""
+    import segpromp as sp
+    from segpromp.segmentation.deep import _z_scored
+    from segpromp.segmentation.features import fundamental_period, motion_scale
+
+    clean, _ = sp.datasets.synthetic_task(8_000, 8, n_dims=3, noise_level=0.0, period_range=(2.0, 50.0), kinds=("hold", "reach"), random_state=0)
+    noise = 0.02 * np.random.default_rng(0).standard_normal((2 * clean.shape[0], 3))
+    y = clean + noise[: clean.shape[0]]
+    z = _z_scored([y])[0]
+    assert fundamental_period([z]) is None or fundamental_period([z]) < 8
+    seg = DeepSegmenter(random_state=0, **{**FAST, "window": None}).fit(y)
+    assert seg.window_ == motion_scale([z]) > 8
+    slow = DeepSegmenter(random_state=0, **{**FAST, "window": None}).fit(np.repeat(clean, 2, axis=0) + noise)  # the same noise per step
+    assert slow.window_ == pytest.approx(2 * seg.window_, rel=0.25)
+
+
 def test_more_than_ten_recurring_states_are_found() -> None:
     """Twelve holds, each visited twice: no fixed cap of ten states, as many as the graph can hold."""
     from segpromp.segmentation.metrics import covering

@@ -10,7 +10,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from segpromp.exceptions import ValidationError
-from segpromp.segmentation.features import MIN_WINDOW, Windows, dominant_period, fundamental_period, local_descriptors, log_energy, noise_level, standardised_block
+from segpromp.segmentation.features import (
+    MIN_WINDOW,
+    Windows,
+    dominant_period,
+    fundamental_period,
+    local_descriptors,
+    log_energy,
+    motion_scale,
+    noise_level,
+    standardised_block,
+)
 
 
 @settings(max_examples=25, deadline=None)
@@ -248,3 +258,37 @@ def test_a_channel_held_exactly_still_does_not_change_the_period(level: float) -
         warnings.simplefilter("error")
         assert dominant_period([np.c_[moving, np.full(t.size, level)]]) == dominant_period([np.c_[moving, np.zeros(t.size)]]) == dominant_period([moving])
         assert fundamental_period([np.c_[moving, np.full(t.size, level)]]) == fundamental_period([moving])
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(5.0, 200.0), st.floats(0.01, 1.0), st.integers(1, 6), st.integers(0, 1000))
+def test_motion_scale_of_a_ramp_is_where_its_change_equals_the_noise(expected: float, sigma: float, channels: int, seed: int) -> None:
+    """A ramp of ``v`` per step in white noise ``σ``: ``γ(L) = v² L² + 2 σ²`` per channel reaches ``4 σ²``
+    at ``L = √2 σ / v``."""
+    rng = np.random.default_rng(seed)
+    speed = np.sqrt(2) * sigma / expected
+    n = int(max(40 * expected, 5_000))
+    x = speed * np.arange(n)[:, None] * np.ones(channels) + sigma * rng.standard_normal((n, channels))
+    assert motion_scale([x]) == pytest.approx(expected, rel=0.1, abs=1.0)  # the smallest integer lag, within 10 %
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.floats(1e-3, 1e3), st.integers(0, 1000))
+def test_motion_scale_does_not_depend_on_the_units_and_follows_the_time_scale(scale: float, seed: int) -> None:
+    """Moves between holds: in other units the same steps; played twice as slowly, twice as many."""
+    import segpromp as sp
+
+    y, _ = sp.datasets.synthetic_task(3_000, 6, n_dims=3, noise_level=0.0, period_range=(2.0, 50.0), kinds=("hold", "reach"), random_state=seed)
+    noise = np.random.default_rng(seed).standard_normal((2 * y.shape[0], 3)) * 0.01
+    own = motion_scale([y + noise[: y.shape[0]]])
+    assert motion_scale([scale * (y + noise[: y.shape[0]])]) == own
+    slow = np.repeat(y, 2, axis=0) + noise  # each pose held for two steps: the same noise per step, half the speed
+    assert motion_scale([slow]) == pytest.approx(2 * own, rel=0.25, abs=2)
+
+
+def test_motion_scale_of_noise_alone_is_none_and_bad_input() -> None:
+    rng = np.random.default_rng(0)
+    assert motion_scale([rng.standard_normal((5_000, 3))]) is None
+    assert motion_scale([np.ones((3, 2))]) is None  # no lag within half of it
+    with pytest.raises(ValidationError):
+        motion_scale([np.array([[0.0], [np.nan], [1.0]])])

@@ -32,6 +32,7 @@ __all__ = [
     "window_features",
     "quadrature_amplitude",
     "noise_level",
+    "motion_scale",
     "local_descriptors",
     "log_energy",
     "amplitude_norms",
@@ -319,6 +320,51 @@ def noise_level(recordings: list[np.ndarray]) -> np.ndarray:
     """
     steps = np.concatenate([np.abs(np.diff(x, axis=0)) for x in recordings])
     return np.median(steps, axis=0) / (0.6745 * math.sqrt(2.0))
+
+
+def motion_scale(recordings: list[np.ndarray]) -> int | None:
+    """Steps over which the motion moves farther than its noise, or None where it never does.
+
+    The smallest lag ``L`` at which the mean squared change over ``L`` steps, summed over the
+    channels and pooled over the recordings (the variogram ``γ(L)``), is twice what white noise alone
+    gives, ``2 Σ_c σ_c²`` (``σ_c`` each channel's :func:`noise_level`): the change that the motion
+    adds is then as large as the noise's. A window shorter than that sees the noise, not the motion:
+    it is the time scale of a recording without a period, such as smooth moves between holds.
+    ``γ`` is read at doubling lags, then bisected between the last two (it grows with the lag
+    until the motion turns back, which a period would show).
+
+    Parameters
+    ----------
+    recordings : list of ndarray, each (T_i, D)
+        The recordings, scaled alike (the noise and the changes are compared channel by channel
+        in the same units).
+
+    Returns
+    -------
+    int or None
+        ``L``, at most half the shortest recording; None where ``γ`` stays below that level.
+    """
+    recordings = [check_trajectory(r, "recordings") for r in recordings]
+    noise = 2.0 * float(np.sum(noise_level(recordings) ** 2))
+    longest = min(x.shape[0] for x in recordings) // 2
+
+    def moves(lag: int) -> bool:
+        sums = [(np.sum((x[lag:] - x[:-lag]) ** 2), x.shape[0] - lag) for x in recordings]
+        change = sum(s for s, _ in sums) / sum(n for _, n in sums)
+        return change > 0.0 and change >= 2.0 * noise
+
+    if longest < 1:
+        return None
+    lag = 1
+    while not moves(lag):
+        if lag >= longest:
+            return None
+        lag = min(2 * lag, longest)
+    low, high = lag // 2, lag  # moves(high); not moves(low), unless low is 0
+    while high - low > 1:
+        middle = (low + high) // 2
+        low, high = (low, middle) if moves(middle) else (middle, high)
+    return high
 
 
 def local_descriptors(scaled: list[np.ndarray], w0: int, median_sizes: Any, scales: Any, log_amplitudes: bool = False) -> list[np.ndarray]:

@@ -7,7 +7,9 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    (:func:`~segpromp.segmentation.features.fundamental_period`): the period of the strongest
    oscillation that stands out from red noise, times the multiple at which the autocorrelation
    repeats where that oscillation dominates (a pattern whose strongest harmonic is not its
-   first), or the shortest window, 8 steps, where there is no period; windows are centred every
+   first); where there is none (or none longer than the shortest window, 8 steps), the steps
+   over which the motion moves farther than its noise
+   (:func:`~segpromp.segmentation.features.motion_scale`), at least 8; windows are centred every
    ``s = round(w / 5)`` steps.
 2. **Networks** (:mod:`.networks`). The autoencoder with the manifold term of eq. (1) embeds
    every window; the bidirectional GRU reads the embeddings, and its hidden states
@@ -52,7 +54,7 @@ from ..._validation import check_int, check_random_state, check_real
 from ...exceptions import ValidationError
 from ..base import BaseSegmenter
 from ..boundaries import change_point_cost, nearest_rows, regime_paths
-from ..features import MIN_WINDOW, Windows, fundamental_period, local_descriptors, log_energy, standardised_block
+from ..features import MIN_WINDOW, Windows, fundamental_period, local_descriptors, log_energy, motion_scale, standardised_block
 from . import networks
 from .networks import Training, manifold_penalty, torch_module
 
@@ -109,8 +111,9 @@ class DeepSegmenter(BaseSegmenter):
         numbers it finds on each recording's own windows.
     window : int, optional
         Window length in steps; when None the period at which the motion repeats,
-        :func:`~segpromp.segmentation.features.fundamental_period` (at least 8; see the
-        segmentation guide).
+        :func:`~segpromp.segmentation.features.fundamental_period`, or without one the steps over
+        which the motion moves farther than its noise,
+        :func:`~segpromp.segmentation.features.motion_scale` (at least 8; see the segmentation guide).
     min_duration : int, optional
         Shortest phase in steps; one window when None.
     penalty : float
@@ -255,6 +258,8 @@ class DeepSegmenter(BaseSegmenter):
             window = p["window"]
         else:
             period = fundamental_period(scaled)
+            if period is None or period < MIN_WINDOW:  # no period a window resolves: the motion's own time scale
+                period = motion_scale(scaled)
             window = MIN_WINDOW if period is None else max(MIN_WINDOW, int(round(period)))
             window = min(window, min(x.shape[0] for x in scaled) // 2)
         self.window_, self.stride_ = window, max(1, int(round(window / 5)))
