@@ -269,7 +269,7 @@ def test_motion_scale_of_a_ramp_is_where_its_change_equals_the_noise(expected: f
     speed = np.sqrt(2) * sigma / expected
     n = int(max(40 * expected, 5_000))
     x = speed * np.arange(n)[:, None] * np.ones(channels) + sigma * rng.standard_normal((n, channels))
-    assert motion_scale([x]) == pytest.approx(expected, rel=0.1, abs=1.0)  # the smallest integer lag, within 10 %
+    assert motion_scale([x]) == pytest.approx(np.ceil(expected), rel=0.1, abs=1.0)  # the smallest integer lag, within 10 % and a step
 
 
 @settings(max_examples=20, deadline=None)

@@ -355,12 +355,11 @@ def motion_scale(recordings: list[np.ndarray]) -> int | None:
 
     if longest < 1:
         return None
-    lag = 1
-    while not moves(lag):
-        if lag >= longest:
+    low, high = 0, 1  # not moves(low) (0: no lag), moves(high) once found
+    while not moves(high):
+        if high >= longest:
             return None
-        lag = min(2 * lag, longest)
-    low, high = lag // 2, lag  # moves(high); not moves(low), unless low is 0
+        low, high = high, min(2 * high, longest)
     while high - low > 1:
         middle = (low + high) // 2
         low, high = (low, middle) if moves(middle) else (middle, high)
