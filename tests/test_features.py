@@ -80,6 +80,19 @@ def test_moves_between_holds_are_not_a_period(n_steps: int, n_segments: int, n_d
     assert period is None or period < MIN_WINDOW
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_levels_held_between_jumps_are_not_a_period(seed: int) -> None:
+    """A few jumps between held levels (set points): the red-noise null fitted by the lag-one
+    correlation underestimates the steps' lowest frequencies, and before the peak requirement a period
+    of a quarter of the recording came out of them in 2 of these 6 (seeds 0 and 1: 500 steps)."""
+    rng = np.random.default_rng(seed)
+    n = 2_000
+    jumps = np.sort(rng.choice(np.arange(n // 5, n - n // 5), 4, replace=False))
+    y = rng.normal(0.0, 3.0, (5, 3))[np.searchsorted(jumps, np.arange(n), side="right")] + 0.01 * rng.standard_normal((n, 3))
+    period = dominant_period([y])
+    assert period is None or period < MIN_WINDOW
+
+
 def test_the_strokes_of_short_demonstrations_are_not_a_period() -> None:
     import segpromp as sp
 
