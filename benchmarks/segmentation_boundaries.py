@@ -997,9 +997,10 @@ def _log_amplitude_descriptors(f: dict[str, Any], log: str = "second_difference"
 
 def _library_descriptors(scaled: list[np.ndarray], stride: int) -> list[np.ndarray]:
     """DeepSegmenter's raw descriptors of each recording, per step (``_state_features``' arguments)."""
+    from segpromp.segmentation.deep import descriptor_scale
     from segpromp.segmentation.features import local_descriptors
 
-    w0 = max(2, stride)
+    w0 = descriptor_scale(scaled, stride)
     return local_descriptors(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
 
 
@@ -1048,9 +1049,10 @@ def _log_energy_block(scaled: list[np.ndarray], stride: int, median: bool = Fals
     ``log(a + ν)`` with ``ν`` the channels' noise levels (first differences, ``median|Δx| / (0.6745 √2)``,
     root of the squares, at least 0.001): how much the body moves, on a ratio scale, without magnifying a
     channel that only carries noise."""
+    from segpromp.segmentation.deep import descriptor_scale
     from segpromp.segmentation.features import amplitude_norms, running_median
 
-    w0 = max(2, stride)
+    w0 = descriptor_scale(scaled, stride)
     energy = amplitude_norms(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))  # the library's, before its log
     if median:  # the spread's norm filtered as the amplitude is
         energy = [np.column_stack([e[:, 0], running_median(e[:, 1:], 4 * w0 + 1)[:, 0]]) for e in energy]

@@ -187,6 +187,31 @@ def test_window_without_a_period_is_the_time_the_motion_takes_to_leave_its_noise
     assert slow.window_ == pytest.approx(2 * seg.window_, rel=0.25)
 
 
+def test_descriptors_read_at_least_the_motion_scale(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The raw descriptors' ``w0`` is the stride or, where longer, the steps the motion takes to leave its
+    noise: on moves between holds (window = motion scale, stride a fifth of it) the motion scale."""
+    import segpromp as sp
+    from segpromp.segmentation import deep
+    from segpromp.segmentation.deep import _z_scored, descriptor_scale
+    from segpromp.segmentation.features import motion_scale
+
+    x = two_state(n=800, change=400)  # an oscillation of period 8: stride 2, motion at once out of the noise
+    assert descriptor_scale(_z_scored([x]), 2) == 2
+    y, _ = sp.datasets.synthetic_task(8_000, 8, n_dims=3, period_range=(2.0, 50.0), kinds=("hold", "reach"), random_state=0)
+    z = _z_scored([y])
+    assert descriptor_scale(z, 3) == motion_scale(z) > 3
+    read = []
+
+    def spy(scaled, w0, **kwargs):  # type: ignore[no-untyped-def]
+        read.append(w0)
+        return deep.local_descriptors.__wrapped__(scaled, w0, **kwargs)
+
+    spy.__wrapped__ = deep.local_descriptors  # type: ignore[attr-defined]
+    monkeypatch.setattr(deep, "local_descriptors", spy)
+    seg = DeepSegmenter(random_state=0, **{**FAST, "window": None}).fit(y)
+    assert read == [motion_scale(z)] and seg.stride_ < read[0]
+
+
 def test_more_than_ten_recurring_states_are_found() -> None:
     """Twelve holds, each visited twice: no fixed cap of ten states, as many as the graph can hold."""
     from segpromp.segmentation.metrics import covering

@@ -16,7 +16,8 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    ``[h→_t, h←_t]`` summarise the motion before and after each window.
 3. **States** (eq. 2, :func:`~segpromp.segmentation.spectral.spectral_state_labels`). The
    hidden states (averaged over one window) joined with raw descriptors at the same centres
-   (phase-invariant amplitude, local level, slope and spread, the amplitudes as ``log(a + ν)``
+   (phase-invariant amplitude, local level, slope and spread over ``2 w0`` steps, ``w0`` the
+   stride or, where it is longer, the motion's scale; the amplitudes as ``log(a + ν)``
    above each channel's noise ``ν``), each block scaled to a total variance of 1, and with the
    same two amplitudes over all channels together
    (:func:`~segpromp.segmentation.features.log_energy`: how much the whole body moves, whatever
@@ -329,7 +330,7 @@ class DeepSegmenter(BaseSegmenter):
 
         # averaged over one window: removes the within-period oscillation of the states
         learned = standardised_block(np.concatenate([uniform_filter1d(h, size=self._horizon(), axis=0, mode="nearest") for h in hidden]))
-        w0 = max(2, self.stride_)
+        w0 = descriptor_scale(scaled, self.stride_)
         scales = dict(median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
         # amplitudes on a log scale: chosen over the linear one by leave-one-suite-out on every fold
         # (benchmarks/segmentation_boundaries.py)
@@ -355,6 +356,16 @@ class DeepSegmenter(BaseSegmenter):
         paths = regime_paths(states, self.autocorrelation_time_, p["penalty"], min_windows, neighbours, exclusion)
         # each step takes the phase of its nearest window centre
         return [path[np.minimum((np.arange(n) + self.stride_ // 2) // self.stride_, path.size - 1)] for path, n in zip(paths, sizes)]
+
+
+def descriptor_scale(scaled: list[np.ndarray], stride: int) -> int:
+    """``w0`` of the raw descriptors (level and slope over ``w0`` steps, the rest over ``2 w0``): the stride
+    between window centres (at least 2) or, where it is longer, :func:`~segpromp.segmentation.features.motion_scale`.
+
+    Over fewer steps than the motion takes to leave its noise, the descriptors of a slow move are those of
+    a hold; the window is that long where there is no period, and the stride a fifth of it.
+    """
+    return max(2, stride, motion_scale(scaled) or 0)
 
 
 def _z_scored(recordings: list[np.ndarray]) -> list[np.ndarray]:
