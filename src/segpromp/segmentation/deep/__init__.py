@@ -129,9 +129,10 @@ class DeepSegmenter(BaseSegmenter):
         ``random_state`` 0-2 it raised TSSB from 0.700 to 0.748 and synthetic_wide from 0.753 to
         0.762, but lowered grating from 0.875 to 0.857 and BasicMotions from 0.891 to 0.878, and
         the 12 grating demos fitted at once lose part of their common phase types (ARI 0.89-0.91
-        to 0.53-0.78); chosen suite by suite on the other five, its held-out sum is 4.700 against
-        4.721 off (``benchmarks/segmentation_boundaries.py --seeds 0 1 2 --variants current
-        nearest_windows --grating-joint``). The search is then quadratic in the state switches.
+        to 0.53-0.78); on the six suites that fixed the defaults, chosen suite by suite on the other
+        five, its held-out sum is 4.693 against 4.716 off (``benchmarks/segmentation_boundaries.py
+        --seeds 0 1 2 --variants current nearest_windows --grating-joint``). The search is then
+        quadratic in the state switches.
     latent_dim : int
         Size of the autoencoder's embedding ``f(x)``.
     hidden_dim : int
