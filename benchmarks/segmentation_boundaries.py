@@ -964,13 +964,21 @@ def _without_energy(f: dict[str, Any]) -> np.ndarray:
 def _log_speed(f: dict[str, Any]) -> np.ndarray:
     """``(n, 1)``: the log speed over one window above the noise's, at every window centre (``speed_block``)."""
     from segpromp.segmentation.deep import _z_scored
+
+    x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
+    return _log_speed_rows(x, int(f["window"]), int(f["stride"]))[0]
+
+
+def _log_speed_rows(scaled: list[np.ndarray], window: int, stride: int) -> list[np.ndarray]:
+    """Each (scaled) recording's log speed over one window, ``(n_i, 1)`` at every window centre: the norm over
+    the channels of each one's least-squares change across the window, above what the noise alone gives
+    (``ν² = Σ_c 12 σ_c² / w``, ``σ_c`` the channels' ``noise_level`` over all recordings, at least 0.001)."""
     from segpromp.segmentation.features import noise_level, window_features
 
-    x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])[0]
-    w, d = int(f["window"]), x.shape[1]
-    change = window_features(x, [w])[:, d : 2 * d]  # slope times w: each channel's change across the window
-    floor = math.sqrt(float(np.sum(12.0 * noise_level([x]) ** 2 / w)))
-    return np.log(np.linalg.norm(change, axis=1) + max(floor, 1e-3))[:: f["stride"], None]
+    d = scaled[0].shape[1]
+    floor = max(math.sqrt(float(np.sum(12.0 * noise_level(scaled) ** 2 / window))), 1e-3)
+    # slope times w: each channel's change across the window
+    return [np.log(np.linalg.norm(window_features(x, [window])[:, d : 2 * d], axis=1) + floor)[::stride, None] for x in scaled]
 
 
 def _speed_block(f: dict[str, Any]) -> dict[str, Any]:
@@ -1065,6 +1073,16 @@ def _log_energy_block(scaled: list[np.ndarray], stride: int, median: bool = Fals
     return standardised_block(energy)
 
 
+class _SpeedBlock(_Recording):
+    """``_Recording`` with the log speed over one window as a fourth block of its rows, z-scored (``speed_block``)."""
+
+    def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
+        rows = super()._state_features(scaled, hidden)
+        speed = np.concatenate(_log_speed_rows(scaled, self.window_, self.stride_))
+        self.state_features_ = np.concatenate([rows, standardised_block(speed)], axis=1)
+        return self.state_features_
+
+
 class _LogEnergy(_Recording):
     """``_Recording`` with its energy block z-scored (``standardised_block``, as the other blocks) instead of in its own units."""
 
@@ -1125,7 +1143,7 @@ class _JointCount:
 
 def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[dict[str, float]]]:
     """The 12 grating demonstrations fitted at once, per seed, with the library's rows (floor None), with
-    log amplitudes over each floor, with the energy block z-scored (``"energy"``), with ``nearest_windows=True`` (``"nearest_windows"``) and with both (``"energy_nearest"``): the adjusted Rand index of the phase types against the true phases
+    log amplitudes over each floor, with the energy block z-scored (``"energy"``), with ``nearest_windows=True`` (``"nearest_windows"``), with both (``"energy_nearest"``) and with the log speed as a fourth block (``"speed_block"``): the adjusted Rand index of the phase types against the true phases
     (also with ``n_states=3`` given), the mean covering, the number of states."""
     from segpromp.datasets import real
 
@@ -1138,7 +1156,8 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
     out: dict[str, list[dict[str, float]]] = {}
     for floor in floors:
         for seed in seeds:
-            model = _Recording if floor in (None, "nearest_windows") else _LogEnergy if floor in ("energy", "energy_nearest") else type("_Floored", (_LogAmplitudes,), {"floor": floor})
+            model = (_Recording if floor in (None, "nearest_windows") else _LogEnergy if floor in ("energy", "energy_nearest")
+                     else _SpeedBlock if floor == "speed_block" else type("_Floored", (_LogAmplitudes,), {"floor": floor}))
             extra = {"nearest_windows": True} if floor in ("nearest_windows", "energy_nearest") else {}
             seg = model(random_state=seed, verbose=False, **extra).fit(data.demos)
             three = model(n_states=3, random_state=seed, verbose=False, **extra).fit(data.demos)  # the true number of phases, given
@@ -1554,6 +1573,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     floors = [*dict.fromkeys(LOG_AMPLITUDES[v] for v in args.variants if LOG_AMPLITUDES.get(v, "first_difference") != "first_difference")] + (["energy"] if "log_energy" in args.variants else [])
     floors += ["nearest_windows"] if "nearest_windows" in args.variants else []
     floors += ["energy_nearest"] if "log_energy_nearest" in args.variants else []
+    floors += ["speed_block"] if "speed_block" in args.variants else []
     joint = grating_joint(args.seeds, [None, *floors]) if args.grating_joint else {}
     out = emit({"quick": args.quick, "seeds": args.seeds, "variants": results, "by_seed": by_seed, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),

@@ -260,9 +260,9 @@ class DeepSegmenter(BaseSegmenter):
             window = p["window"]
         else:
             period = fundamental_period(scaled)
-            if period is None or period < MIN_WINDOW:  # no period a window resolves: the motion's own time scale
-                period = motion_scale(scaled)
-            window = MIN_WINDOW if period is None else max(MIN_WINDOW, int(round(period)))
+            # without a period that a window resolves, the motion's own time scale
+            scale = period if period is not None and period >= MIN_WINDOW else motion_scale(scaled)
+            window = MIN_WINDOW if scale is None else max(MIN_WINDOW, int(round(scale)))
             window = min(window, min(x.shape[0] for x in scaled) // 2)
         self.window_, self.stride_ = window, max(1, int(round(window / 5)))
         self.min_duration_ = window if p["min_duration"] is None else p["min_duration"]
