@@ -200,13 +200,12 @@ def test_descriptors_read_at_least_the_motion_scale(monkeypatch: pytest.MonkeyPa
     y, _ = sp.datasets.synthetic_task(8_000, 8, n_dims=3, period_range=(2.0, 50.0), kinds=("hold", "reach"), random_state=0)
     z = _z_scored([y])
     assert descriptor_scale(z, 3) == motion_scale(z) > 3
-    read = []
+    read, original = [], deep.local_descriptors
 
     def spy(scaled, w0, **kwargs):  # type: ignore[no-untyped-def]
         read.append(w0)
-        return deep.local_descriptors.__wrapped__(scaled, w0, **kwargs)
+        return original(scaled, w0, **kwargs)
 
-    spy.__wrapped__ = deep.local_descriptors  # type: ignore[attr-defined]
     monkeypatch.setattr(deep, "local_descriptors", spy)
     seg = DeepSegmenter(random_state=0, **{**FAST, "window": None}).fit(y)
     assert read == [motion_scale(z)] and seg.stride_ < read[0]

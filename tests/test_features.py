@@ -259,7 +259,6 @@ def test_standardised_block_has_unit_total_variance() -> None:
     assert standardised_block(x).var(axis=0).sum() == pytest.approx(1.0)
 
 
-
 @pytest.mark.parametrize("level", [0.3, np.pi, -7.1])
 def test_a_channel_held_exactly_still_does_not_change_the_period(level: float) -> None:
     """A channel that never moves (a closed gripper, noise-free data) at a level whose std is a rounding error
