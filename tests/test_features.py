@@ -177,6 +177,18 @@ def test_local_descriptors_one_row_per_step_and_amplitude_phase_invariant() -> N
     assert amplitude[100:400].mean() > 2.0 * amplitude[600:900].mean()
 
 
+def test_local_descriptors_without_levels_are_the_same_columns_less_the_levels() -> None:
+    rng = np.random.default_rng(2)
+    x = np.cumsum(rng.standard_normal((600, 3)), axis=0)
+    args = dict(w0=5, median_sizes=(21,), scales=(10, 20), log_amplitudes=True)
+    (full,) = local_descriptors([x], **args)
+    (free,) = local_descriptors([x], **args, levels=False)
+    d = 3  # columns: the amplitude median, then per scale level, slope and spread
+    kept = [*range(d)] + [d + 3 * d * s + j for s in range(2) for j in range(d, 3 * d)]
+    assert free.shape == (600, d + 2 * 2 * d)
+    np.testing.assert_array_equal(free, full[:, kept])
+
+
 def test_noise_level_is_the_deviation_of_white_noise_pooled_over_recordings() -> None:
     rng = np.random.default_rng(0)
     recordings = [0.3 * rng.standard_normal((10_000, 2)) * [1.0, 2.0] + [5.0, -1.0] for _ in range(2)]

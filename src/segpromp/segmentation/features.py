@@ -366,7 +366,9 @@ def motion_scale(recordings: list[np.ndarray]) -> int | None:
     return high
 
 
-def local_descriptors(scaled: list[np.ndarray], w0: int, median_sizes: Any, scales: Any, log_amplitudes: bool = False) -> list[np.ndarray]:
+def local_descriptors(
+    scaled: list[np.ndarray], w0: int, median_sizes: Any, scales: Any, log_amplitudes: bool = False, levels: bool = True
+) -> list[np.ndarray]:
     """Per-step raw-signal descriptors of each (scaled) recording.
 
     The phase-invariant amplitude of :func:`quadrature_amplitude` (local level and slope
@@ -381,9 +383,12 @@ def local_descriptors(scaled: list[np.ndarray], w0: int, median_sizes: Any, scal
     two quiet motions then differ by their amplitudes' ratio as two loud ones do, and an
     amplitude within the noise is the noise.
 
+    Without ``levels``, the local level at each scale is left out (level, slope and spread become
+    slope and spread): for a caller that reads the position elsewhere.
+
     Returns
     -------
-    list of ndarray, each (T_i, D (len(median_sizes) + 3 len(scales)))
+    list of ndarray, each (T_i, D (len(median_sizes) + 3 len(scales))), or (T_i, D (len(median_sizes) + 2 len(scales))) without ``levels``
     """
     d = scaled[0].shape[1]
     base = np.concatenate([window_features(x, [w0]) for x in scaled])
@@ -397,6 +402,8 @@ def local_descriptors(scaled: list[np.ndarray], w0: int, median_sizes: Any, scal
         if noise is not None:
             medians = [np.log(m + noise) for m in medians]
             stats[:, :, 2] = np.log(stats[:, :, 2] + noise)
+        if not levels:
+            stats = stats[:, :, 1:]
         out.append(np.concatenate([*medians, stats.reshape(x.shape[0], -1)], axis=1))
     return out
 
