@@ -212,17 +212,32 @@ def test_descriptors_read_at_least_the_motion_scale(monkeypatch: pytest.MonkeyPa
 
 
 def test_more_than_ten_recurring_states_are_found() -> None:
-    """Twelve holds, each visited twice: no fixed cap of ten states, as many as the graph can hold."""
+    """Twelve amplitudes of one oscillation, each performed twice: no fixed cap of ten states, as many as the graph can hold."""
     from segpromp.segmentation.metrics import covering
 
     rng = np.random.default_rng(0)
     order = np.concatenate([rng.permutation(12), rng.permutation(12)])
-    angles = 2 * np.pi * order / 12
-    x = 3.0 * np.repeat(np.column_stack([np.cos(angles), np.sin(angles)]), 120, axis=0)
+    t = np.arange(120)
+    cycle = np.column_stack([np.sin(2 * np.pi * t / 12), np.cos(2 * np.pi * t / 12)])
+    x = np.concatenate([0.25 * 1.4**k * cycle for k in order])
     x += 0.02 * rng.standard_normal(x.shape)
     seg = DeepSegmenter(random_state=0, **{**FAST, "window": None}).fit(x)
     assert seg.spectral_info_["n_states"] == 12
     assert covering(np.arange(120, x.shape[0], 120), seg.change_points_, x.shape[0]) > 0.95
+
+
+def test_a_recordings_offset_is_not_a_state() -> None:
+    """The same two phases in three recordings, each shifted as a whole (another start, a sensor placed
+    elsewhere): fitted together, each one's rows centred on their own mean, they share their labels."""
+    from sklearn.metrics import adjusted_rand_score
+
+    changes = (150, 190, 230)
+    recordings = [two_state(seed=s, change=c) + 2.0 * s for s, c in enumerate(changes)]
+    seg = DeepSegmenter(random_state=0, **FAST).fit(recordings)
+    for found, change in zip(seg.change_points_, changes):
+        assert found.size == 1 and abs(int(found[0]) - change) <= 5
+    truth = np.concatenate([np.arange(400) >= c for c in changes])
+    assert adjusted_rand_score(truth, np.concatenate(seg.labels_)) > 0.95
 
 
 def test_many_short_phases_of_a_long_recording_are_found() -> None:

@@ -16,9 +16,11 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    ``[h→_t, h←_t]`` summarise the motion before and after each window.
 3. **States** (eq. 2, :func:`~segpromp.segmentation.spectral.spectral_state_labels`). The
    hidden states (averaged over one window) joined with raw descriptors at the same centres
-   (phase-invariant amplitude, local level, slope and spread over ``2 w0`` steps, ``w0`` the
+   (phase-invariant amplitude, local slope and spread over ``2 w0`` steps, ``w0`` the
    stride or, where it is longer, the motion's scale; the amplitudes as ``log(a + ν)``
-   above each channel's noise ``ν``), each block scaled to a total variance of 1, and with the
+   above each channel's noise ``ν``; not the local level: a movement primitive is the same
+   wherever it is performed, and the windows still hold where), each block scaled to a total
+   variance of 1, and with the
    same two amplitudes over all channels together
    (:func:`~segpromp.segmentation.features.log_energy`: how much the whole body moves, whatever
    the direction), a block in the log's own units, are clustered
@@ -26,8 +28,10 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    normalised Laplacian most exceeds the one of a drift without states,
    ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``, over every ``K`` that the graph can hold
    (``m // (k + 1)`` for ``m`` landmarks of ``k`` neighbours). All recordings are clustered together, so a
-   state means the same in each; their number is the median of what this eigengap finds on each
-   recording's own rows (on the rows of all, what only tells the recordings apart would count).
+   state means the same in each, each one's rows centred on their own mean (what sets a demonstration
+   apart as a whole, its offset or gain, is not a state); their number is the median of what this
+   eigengap finds on each recording's own rows (on the rows of all, what only tells the recordings
+   apart would count).
 4. **Boundaries** (:mod:`segpromp.segmentation.boundaries`). One criterion decides which
    state switches are change points: the cut of each recording's window states into phases
    of minimum description length. A phase is a distribution over the states, one state
@@ -126,12 +130,14 @@ class DeepSegmenter(BaseSegmenter):
         sample with it) in the boundary criterion, inside its phase or not: ClaSP's signal, which
         tells apart phases whose windows pass through the same states in the same shares (a
         recording of repeated patterns, one shape per segment). Off by default: over
-        ``random_state`` 0-2 it raised TSSB from 0.700 to 0.748 and synthetic_wide from 0.753 to
-        0.762, but lowered grating from 0.875 to 0.857 and BasicMotions from 0.891 to 0.878, and
-        the 12 grating demos fitted at once lose part of their common phase types (ARI 0.89-0.91
-        to 0.53-0.78); on the six suites that fixed the defaults, chosen suite by suite on the other
-        five, its held-out sum is 4.693 against 4.716 off (``benchmarks/segmentation_boundaries.py
-        --seeds 0 1 2 --variants current nearest_windows --grating-joint``). The search is then
+        ``random_state`` 0-2 it raised TSSB from 0.691 to 0.747 and the paper's trajectories from
+        0.702 to 0.706, but lowered grating from 0.900 to 0.885, BasicMotions from 0.883 to 0.875,
+        synthetic_wide from 0.753 to 0.749 and reach_hold from 0.678 to 0.671, and the 12 grating
+        demos fitted at once keep less of their common phase types (with the true three states
+        given, ARI 0.91-0.93 to 0.55-0.63); left out one suite at a time it is chosen on six folds,
+        but its held-out sum is 5.422 against 5.451 off: its gain is TSSB's
+        (``benchmarks/segmentation_boundaries.py --seeds 0 1 2 --variants current nearest_windows
+        --grating-joint``). The search is then
         quadratic in the state switches.
     latent_dim : int
         Size of the autoencoder's embedding ``f(x)``.
@@ -301,9 +307,9 @@ class DeepSegmenter(BaseSegmenter):
         self, scaled: list[np.ndarray], hidden: list[np.ndarray], p: dict[str, Any], rng: np.random.RandomState
     ) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Stage 3: eq. (2) clustering of hidden states + raw descriptors; the state of every window and the rows clustered, per recording."""
-        features = self._state_features(scaled, hidden)
-        seed = int(rng.randint(0, 2**31 - 1))
         splits = np.cumsum([h.shape[0] for h in hidden])[:-1]
+        features = self._centred(self._state_features(scaled, hidden), splits)
+        seed = int(rng.randint(0, 2**31 - 1))
         n_states, counts = p["n_states"], None
         if n_states is None and len(hidden) > 1:
             # the eigengap on each recording's own rows: on the rows of all, what only tells the
@@ -314,6 +320,17 @@ class DeepSegmenter(BaseSegmenter):
         self.spectral_info_ = info if counts is None else dict(info, recording_n_states=counts)
         self.window_states_ = np.split(labels, splits)
         return self.window_states_, np.split(features, splits)
+
+    @staticmethod
+    def _centred(features: np.ndarray, splits: np.ndarray) -> np.ndarray:
+        """Each recording's rows less their own mean (a no-op for one recording, whose blocks are centred).
+
+        Recordings fitted together are demonstrations of one task: what sets one apart as a whole, its
+        offset in position or its gain, is not a state. Without it, the 12 grating demonstrations fitted
+        at once can give their common grating phase two names, one per recording session
+        (``benchmarks/segmentation_boundaries.py --grating-joint``, rows ``not_centred``).
+        """
+        return np.concatenate([rows - rows.mean(axis=0) for rows in np.split(features, splits)])
 
     @staticmethod
     def _joint_state_count(counts: list[int]) -> int:
@@ -333,9 +350,13 @@ class DeepSegmenter(BaseSegmenter):
         learned = standardised_block(np.concatenate([uniform_filter1d(h, size=self._horizon(), axis=0, mode="nearest") for h in hidden]))
         w0 = descriptor_scale(scaled, self.stride_)
         scales = dict(median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
-        # amplitudes on a log scale: chosen over the linear one by leave-one-suite-out on every fold
-        # (benchmarks/segmentation_boundaries.py)
-        raw = standardised_block(np.concatenate([r[:: self.stride_] for r in local_descriptors(scaled, w0, log_amplitudes=True, **scales)]))
+        # amplitudes on a log scale: chosen over the linear one by leave-one-suite-out on every fold. Without the
+        # local level: a movement primitive is the same wherever it is performed (a reach whatever its goal), and
+        # with the level a phase that drifts (a slow sweep, a reach) is cut into states by position; the windows
+        # the GRU reads still hold where the motion is. Leaving it out was chosen by leave-one-suite-out on every
+        # fold (benchmarks/segmentation_boundaries.py, variant with_level)
+        descriptors = local_descriptors(scaled, w0, log_amplitudes=True, levels=False, **scales)
+        raw = standardised_block(np.concatenate([r[:: self.stride_] for r in descriptors]))
         # the same amplitudes over all channels together, a block of its own in the log's units (centred,
         # not z-scored: an energy that only carries noise, as over holds, keeps its small spread instead of
         # weighing as a block); chosen over the two blocks alone by leave-one-suite-out on every fold
