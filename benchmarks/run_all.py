@@ -21,6 +21,7 @@ BENCHMARKS = {
     "segmentation": "segmentation.py",
     "segmentation_boundaries": "segmentation_boundaries.py",
     "segmentation_short_demos": "segmentation_short_demos.py",
+    "segmentation_positions": "segmentation_positions.py",
     "context_adapt": "context_adapt.py",
     "bags": "bags.py",
     "batch": "batch.py",

@@ -199,6 +199,11 @@ is kept, and each variant below replaces only what turns them into change points
   shapes instead of the clustered features: the low-pass filtered, resampled window that the autoencoder
   reads (``features.Windows``), less its level and slope, divided by its norm (a z-normalised subsequence,
   as ClaSP and the matrix profile compare them);
+* ``with_level``: the stage-3 rows with the local level back in the raw descriptors (the library's rows
+  until 2026-12-24; the same rows as ``log_amplitudes_first_difference``), clustered again. The grating demos
+  fitted at once are scored with them (``with_level``), with the library's rows without each recording's
+  rows centred on their own mean (``not_centred``), and with neither change (``previous``: the library until
+  2026-12-24);
 * ``speed_block``: the stage-3 rows with another block, the log of the speed over one window (the norm
   over the channels of each one's least-squares change across the window) above what noise alone gives
   (``ν² = Σ_c 12 σ_c² / w``, ``σ_c`` each channel's ``noise_level``), clustered again: whether and how fast the
@@ -228,7 +233,10 @@ per-seed figures (and each recording's covering) in the JSON's ``by_seed``; the 
 Prints one JSON document and a Markdown table (covering, found/true change points per suite). The
 JSON's ``leave_one_suite_out`` (and the table's last line) chooses, for each suite left out in turn,
 the variant run with the best mean covering on the other suites, among those that do not read the
-truth, and gives its covering on the suite left out.
+truth, and gives its covering on the suite left out. ``against_current`` (and the line after it) makes
+the same choice between ``current`` and each variant alone: the folds on which the variant is chosen,
+and the sum over the suites left out of the coverings that the choice gives, against ``current``'s
+(a variant ahead on the suites' sum by one suite's gain is chosen on the other folds, and loses there).
 ``--grating-joint`` also fits the 12 grating demonstrations at once, at every seed, with the library's rows
 and with each amplitude floor among the variants run, and reports the adjusted Rand index of the phase
 types against the true phases (issue 14: at least 0.7), the mean covering and the number of states (the median
@@ -272,7 +280,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy", "kmeans_states_20", "kmeans_states_40",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "with_level", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
             "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_shapes", "speed_block", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
@@ -990,8 +998,9 @@ def _speed_block(f: dict[str, Any]) -> dict[str, Any]:
 
 
 def _log_amplitude_descriptors(f: dict[str, Any], log: str = "second_difference") -> dict[str, Any]:
-    """The stage-3 rows with the raw descriptors' two amplitudes on a log scale (``_log_amplitudes``,
-    ``log="first_difference"``: the library's rows), or linear (``"linear"``), clustered again."""
+    """The stage-3 rows with the raw descriptors, local level included, and their two amplitudes on a log scale
+    (``_log_amplitudes``, ``log="first_difference"``: the library's rows until 2026-12-24), or linear
+    (``"linear"``), clustered again."""
     from segpromp.segmentation.deep import _z_scored
 
     x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
@@ -1004,7 +1013,8 @@ def _log_amplitude_descriptors(f: dict[str, Any], log: str = "second_difference"
 
 
 def _library_descriptors(scaled: list[np.ndarray], stride: int) -> list[np.ndarray]:
-    """DeepSegmenter's raw descriptors of each recording, per step (``_state_features``' arguments)."""
+    """DeepSegmenter's raw descriptors of each recording, per step, with the local level (``_state_features``'
+    arguments until 2026-12-24; the library's now leave the level out)."""
     from segpromp.segmentation.deep import descriptor_scale
     from segpromp.segmentation.features import local_descriptors
 
@@ -1129,6 +1139,18 @@ class _LogAmplitudes(_Recording):
         return self.state_features_
 
 
+class _NotCentred(_Recording):
+    """``_Recording`` whose recordings fitted together keep their rows as they are, not centred each on its own mean."""
+
+    @staticmethod
+    def _centred(features: np.ndarray, splits: np.ndarray) -> np.ndarray:
+        return features
+
+
+class _Previous(_LogAmplitudes, _NotCentred):
+    """The library until 2026-12-24: the local level among the raw descriptors, the recordings fitted together not centred."""
+
+
 class _JointCount:
     """Mixin for a fit of several recordings at once with another number of states than the library's
     (the median of what the eigengap finds on each recording's own rows, rounded up): ``rule="pooled"``,
@@ -1143,7 +1165,7 @@ class _JointCount:
 
 def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[dict[str, float]]]:
     """The 12 grating demonstrations fitted at once, per seed, with the library's rows (floor None), with
-    log amplitudes over each floor, with the energy block z-scored (``"energy"``), with ``nearest_windows=True`` (``"nearest_windows"``), with both (``"energy_nearest"``) and with the log speed as a fourth block (``"speed_block"``): the adjusted Rand index of the phase types against the true phases
+    log amplitudes over each floor, with the energy block z-scored (``"energy"``), with ``nearest_windows=True`` (``"nearest_windows"``), with both (``"energy_nearest"``) and with the log speed as a fourth block (``"speed_block"``), with the local level back in the raw descriptors (``"with_level"``), without each recording's rows centred on their own mean (``"not_centred"``), and with neither change (``"previous"``): the adjusted Rand index of the phase types against the true phases
     (also with ``n_states=3`` given), the mean covering, the number of states."""
     from segpromp.datasets import real
 
@@ -1157,7 +1179,8 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
     for floor in floors:
         for seed in seeds:
             model = (_Recording if floor in (None, "nearest_windows") else _LogEnergy if floor in ("energy", "energy_nearest")
-                     else _SpeedBlock if floor == "speed_block" else type("_Floored", (_LogAmplitudes,), {"floor": floor}))
+                     else _SpeedBlock if floor == "speed_block" else _NotCentred if floor == "not_centred" else _Previous if floor == "previous"
+                     else type("_Floored", (_LogAmplitudes,), {"floor": "first_difference" if floor == "with_level" else floor}))
             extra = {"nearest_windows": True} if floor in ("nearest_windows", "energy_nearest") else {}
             seg = model(random_state=seed, verbose=False, **extra).fit(data.demos)
             three = model(n_states=3, random_state=seed, verbose=False, **extra).fit(data.demos)  # the true number of phases, given
@@ -1378,8 +1401,8 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
     if name == "descriptors_one_window":
         g = _descriptors_one_window(f)
         return _path(g, g["labels"])
-    if name in LOG_AMPLITUDES:
-        g = _log_amplitude_descriptors(f, LOG_AMPLITUDES[name])
+    if name in LOG_AMPLITUDES or name == "with_level":
+        g = _log_amplitude_descriptors(f, LOG_AMPLITUDES.get(name, "first_difference"))
         return _path(g, g["labels"])
     if name in ("log_energy_reliable", "all_reliable"):
         g = _log_energy_descriptors(f)
@@ -1511,6 +1534,22 @@ def _leave_one_suite_out(results: dict[str, Any], candidates: tuple[str, ...]) -
     return chosen
 
 
+def _against_current(results: dict[str, Any]) -> dict[str, Any]:
+    """Each variant as the one alternative to ``current``: leave one suite out over the two (the better of them on the
+    other suites chosen for the one left out), the folds on which it is chosen and the held-out sum of coverings
+    that the choice gives, against ``current``'s sum (the gain a default chosen this way would keep on unseen suites)."""
+    out = {}
+    for variant in results:
+        if variant == "current" or variant in READS_TRUTH:
+            continue
+        chosen = _leave_one_suite_out(results, ("current", variant))
+        if chosen:
+            out[variant] = {"folds_chosen": sum(c["chosen"] == variant for c in chosen.values()), "folds": len(chosen),
+                            "held_out": float(sum(c["covering"] for c in chosen.values())),
+                            "current": float(sum(results["current"][s]["covering"] for s in chosen))}
+    return out
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="a few recordings per suite")
@@ -1520,6 +1559,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--suites", nargs="+", choices=SUITES, default=list(SUITES), help="the suites to report (default all)")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0], help="DeepSegmenter random_state of the fits; each suite's mean over them is reported")
     parser.add_argument("--grating-joint", action="store_true", help="also fit the 12 grating demos at once with each log-amplitude variant run")
+    parser.add_argument("--joint-seeds", nargs="+", type=int, default=None, help="random_state of the grating demos fitted at once (default --seeds)")
     args = parser.parse_args(argv)
     suites = [s for s in SUITES if s in args.suites]
     items = [(suite, name, x, truth) for suite in suites for name, x, truth in load_suite(suite, args.quick)]
@@ -1570,14 +1610,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for variant, per_suite in by_seed.items()
     }
     chosen = _leave_one_suite_out(results, tuple(v for v in results if v not in READS_TRUTH))
+    against = _against_current(results) if "current" in results else {}
     floors = [*dict.fromkeys(LOG_AMPLITUDES[v] for v in args.variants if LOG_AMPLITUDES.get(v, "first_difference") != "first_difference")] + (["energy"] if "log_energy" in args.variants else [])
     floors += ["nearest_windows"] if "nearest_windows" in args.variants else []
     floors += ["energy_nearest"] if "log_energy_nearest" in args.variants else []
     floors += ["speed_block"] if "speed_block" in args.variants else []
-    joint = grating_joint(args.seeds, [None, *floors]) if args.grating_joint else {}
-    out = emit({"quick": args.quick, "seeds": args.seeds, "variants": results, "by_seed": by_seed, "state_counts": state_counts,
+    floors += ["with_level", "not_centred", "previous"] if "with_level" in args.variants else []
+    joint = grating_joint(args.joint_seeds or args.seeds, [None, *floors]) if args.grating_joint else {}
+    out = emit({"quick": args.quick, "seeds": args.seeds, "joint_seeds": args.joint_seeds or args.seeds, "variants": results, "by_seed": by_seed, "state_counts": state_counts,
                 "regime_tau_leave_one_suite_out": _leave_one_suite_out(results, REGIME_TAUS),
-                "leave_one_suite_out": chosen, "grating_joint": joint,
+                "leave_one_suite_out": chosen, "against_current": against, "grating_joint": joint,
                 "chain_null_check": _chain_null_check()}, args.out)
     table = ["| variant | " + " | ".join(suites) + " |", "|---" * (len(suites) + 1) + "|"]
     for variant, by_suite in results.items():
@@ -1589,9 +1631,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if len(chosen) > 1:  # each suite left out in turn: the variant best on the others, and its covering there
         table += ["", "Leave one suite out (among the variants run that do not read the truth): "
                   + "; ".join(f"{s} -> {c['chosen']} {c['covering']:.3f}" for s, c in chosen.items())]
+    if against:  # each variant as the one alternative to the library's rows
+        table += ["", "Each variant alone against current, one suite left out at a time: "
+                  + "; ".join(f"{v} chosen on {a['folds_chosen']} of {a['folds']} folds, held out {a['held_out']:.3f} against {a['current']:.3f}" for v, a in against.items())]
     for rows, runs in joint.items():  # the 12 grating demos fitted at once
         table.append(f"Grating demos fitted at once, {rows}: ARI " + " / ".join(f"{r['adjusted_rand']:.3f}" for r in runs)
-                     + ", covering " + " / ".join(f"{r['covering']:.3f}" for r in runs) + ", states " + " / ".join(str(r["n_states"]) for r in runs)
+                     + f" (at least 0.7 at {sum(r['adjusted_rand'] >= 0.7 for r in runs)} of {len(runs)})" + ", covering " + " / ".join(f"{r['covering']:.3f}" for r in runs) + ", states " + " / ".join(str(r["n_states"]) for r in runs)
                      + "; with 3 states given, ARI " + " / ".join(f"{r['adjusted_rand_3_states']:.3f}" for r in runs)
                      + "; states from all rows' eigengap (the previous rule), ARI " + " / ".join(f"{r['adjusted_rand_pooled_count']:.3f}" for r in runs)
                      + " with " + " / ".join(str(r["n_states_pooled_count"]) for r in runs) + " states; with the most of the demos' own numbers, ARI "
