@@ -22,6 +22,7 @@ BENCHMARKS = {
     "segmentation_boundaries": "segmentation_boundaries.py",
     "segmentation_short_demos": "segmentation_short_demos.py",
     "segmentation_positions": "segmentation_positions.py",
+    "period_background": "period_background.py",
     "context_adapt": "context_adapt.py",
     "bags": "bags.py",
     "batch": "batch.py",

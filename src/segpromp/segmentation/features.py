@@ -174,6 +174,13 @@ def _red_noise_period(x: np.ndarray, alpha: float, smoothing: int) -> float | No
     test = _red_noise_ratio(x, smoothing)
     if test is None or not np.any(test.tested):
         return None
+    ratio, threshold = _line_ratios(test, alpha, smoothing)
+    best = int(np.argmax(ratio))
+    return 1.0 / test.freqs[best] if ratio[best] > threshold else None
+
+
+def _line_ratios(test: _RedNoiseRatio, alpha: float, smoothing: int) -> tuple[np.ndarray, float]:
+    """``test.ratio`` where a frequency may be a line (tested, and a peak of the spectrum), 0 elsewhere; and the test's level."""
     threshold = chi2.isf(alpha / np.count_nonzero(test.tested), test.dof) / test.dof
     # a line is a peak of the spectrum, higher than one smoothing band below it, among the frequencies
     # tested: where the spectrum still rises towards lower frequencies, the ratio only measures how much
@@ -183,9 +190,7 @@ def _red_noise_period(x: np.ndarray, alpha: float, smoothing: int) -> float | No
     peak = np.zeros(test.power.size, dtype=bool)
     resolved = below >= np.argmax(test.tested)
     peak[resolved] = test.power[resolved] > test.power[below[resolved]]
-    ratio = np.where(test.tested & peak, test.ratio, 0.0)
-    best = int(np.argmax(ratio))
-    return 1.0 / test.freqs[best] if ratio[best] > threshold else None
+    return np.where(test.tested & peak, test.ratio, 0.0), float(threshold)
 
 
 class _RedNoiseRatio(NamedTuple):
