@@ -199,6 +199,9 @@ is kept, and each variant below replaces only what turns them into change points
   shapes instead of the clustered features: the low-pass filtered, resampled window that the autoencoder
   reads (``features.Windows``), less its level and slope, divided by its norm (a z-normalised subsequence,
   as ClaSP and the matrix profile compare them);
+* ``robust_background_window``: DeepSegmenter refitted where its window changes when every period must also
+  stand out from the median-smoothed spectrum over a twentieth of its bins (Mann & Lees 1996;
+  ``period_background.py``), the current path;
 * ``with_level``: the stage-3 rows with the local level back in the raw descriptors (the library's rows
   until 2026-12-24; the same rows as ``log_amplitudes_first_difference``), clustered again. The grating demos
   fitted at once are scored with them (``with_level``), with the library's rows without each recording's
@@ -280,7 +283,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy", "kmeans_states_20", "kmeans_states_40",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "with_level", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "with_level", "robust_background_window", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
             "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_shapes", "speed_block", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
@@ -425,6 +428,22 @@ def _period_window(x: np.ndarray, period_of: Any) -> int | None:
     return None if own == window(fundamental_period([z])) else own
 
 
+def _robust_background_window(x: np.ndarray) -> int | None:
+    """DeepSegmenter's window with every period also standing out from the median-smoothed spectrum over a
+    twentieth of its bins (Mann & Lees 1996; ``period_background.py``, ``--bands 0``); None where it is the
+    library's, so that such a recording shares the default fit."""
+    from unittest import mock
+
+    import period_background
+    from segpromp.segmentation import features
+
+    recording = [np.asarray(x, dtype=np.float64).reshape(len(x), -1)]
+    with mock.patch.object(features, "_red_noise_period", period_background._robust_period(0)):
+        own = period_background.window(recording)
+    own = min(own, len(x) // 2)
+    return None if own == min(period_background.window(recording), len(x) // 2) else own
+
+
 def _whole_fundamental(z: np.ndarray, line_test: bool = False) -> float | None:
     """The period at which the whole recording repeats (``fundamental_period(stretch=None)``); ``line_test``:
     only where the fundamental's own spectral line stands out from red noise (``features._red_noise_ratio``,
@@ -461,6 +480,7 @@ FIT_SETTINGS = {
     "level_free": lambda x: {"level_free": True},
     "aligned": lambda x: {"aligned": True},
     "epochs_60": lambda x: {"epochs": 60},
+    "robust_background": lambda x: {"window": _robust_background_window(x)},
     **{f"seed{k}": (lambda x, k=k: {"random_state": k}) for k in range(1, 5)},
 }
 #: the fits each refitting variant reads (every other variant reads the default fit)
@@ -469,6 +489,7 @@ REFITS = {"suss_window": ("suss",), "dominant_window": ("dominant",), "fundament
           **{f"fundamental_stretch{m}_window": (f"fundamental_stretch{m}",) for m in (4, 16)},
           "level_free": ("level_free",),
           "aligned_windows": ("aligned",),
+          "robust_background_window": ("robust_background",),
           "seed_medoid": ("default", "seed1", "seed2", "seed3", "seed4")}
 
 
@@ -1319,7 +1340,7 @@ def _raw_tested(f: dict[str, Any], test: str) -> np.ndarray:
 
 
 def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
-    if name in ("current", "suss_window", "dominant_window", "fundamental_window", "fundamental_line_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "level_free", "aligned_windows", "epochs_60"):
+    if name in ("current", "robust_background_window", "suss_window", "dominant_window", "fundamental_window", "fundamental_line_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "level_free", "aligned_windows", "epochs_60"):
         return _current_path(f)
     if name == "soft_counts":
         return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "soft", _soft_counts(f))
