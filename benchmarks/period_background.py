@@ -35,7 +35,7 @@ from _common import emit, emit_table
 from segmentation import SUITES, load_suite
 from segpromp.datasets import real
 from segpromp.segmentation import features
-from segpromp.segmentation.deep import _z_scored
+from segpromp.segmentation.deep import _z_scored, default_window
 
 
 def _robust_period(bands: int) -> Any:
@@ -56,11 +56,8 @@ def _robust_period(bands: int) -> Any:
 
 
 def window(recordings: list[np.ndarray]) -> int:
-    """DeepSegmenter's default window for ``recordings`` (``DeepSegmenter._windows``, without the half-recording cap)."""
-    scaled = _z_scored(recordings)
-    period = features.fundamental_period(scaled)
-    scale = period if period is not None and period >= features.MIN_WINDOW else features.motion_scale(scaled)
-    return features.MIN_WINDOW if scale is None else max(features.MIN_WINDOW, int(round(scale)))
+    """DeepSegmenter's default window for ``recordings`` (``deep.default_window`` of them z-scored)."""
+    return default_window(_z_scored(recordings))
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:

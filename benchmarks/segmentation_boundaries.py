@@ -440,8 +440,7 @@ def _robust_background_window(x: np.ndarray) -> int | None:
     recording = [np.asarray(x, dtype=np.float64).reshape(len(x), -1)]
     with mock.patch.object(features, "_red_noise_period", period_background._robust_period(0)):
         own = period_background.window(recording)
-    own = min(own, len(x) // 2)
-    return None if own == min(period_background.window(recording), len(x) // 2) else own
+    return None if own == period_background.window(recording) else own
 
 
 def _whole_fundamental(z: np.ndarray, line_test: bool = False) -> float | None:

@@ -262,14 +262,7 @@ class DeepSegmenter(BaseSegmenter):
 
     def _windows(self, scaled: list[np.ndarray], p: dict[str, Any]) -> list[Windows]:
         """Stage 1: the window from the signal's period, the stride, the windows."""
-        if p["window"] is not None:
-            window = p["window"]
-        else:
-            period = fundamental_period(scaled)
-            # without a period that a window resolves, the motion's own time scale
-            scale = period if period is not None and period >= MIN_WINDOW else motion_scale(scaled)
-            window = MIN_WINDOW if scale is None else max(MIN_WINDOW, int(round(scale)))
-            window = min(window, min(x.shape[0] for x in scaled) // 2)
+        window = default_window(scaled) if p["window"] is None else p["window"]
         self.window_, self.stride_ = window, max(1, int(round(window / 5)))
         self.min_duration_ = window if p["min_duration"] is None else p["min_duration"]
         return [Windows(x, window, self.stride_) for x in scaled]
@@ -378,6 +371,17 @@ class DeepSegmenter(BaseSegmenter):
         paths = regime_paths(states, self.autocorrelation_time_, p["penalty"], min_windows, neighbours, exclusion)
         # each step takes the phase of its nearest window centre
         return [path[np.minimum((np.arange(n) + self.stride_ // 2) // self.stride_, path.size - 1)] for path, n in zip(paths, sizes)]
+
+
+def default_window(scaled: list[np.ndarray]) -> int:
+    """DeepSegmenter's window when none is given: the period at which the motion repeats
+    (:func:`~segpromp.segmentation.features.fundamental_period`) or, without one that a window resolves, the
+    steps over which the motion moves farther than its noise (:func:`~segpromp.segmentation.features.motion_scale`);
+    at least ``MIN_WINDOW``, at most half the shortest recording."""
+    period = fundamental_period(scaled)
+    scale = period if period is not None and period >= MIN_WINDOW else motion_scale(scaled)
+    window = MIN_WINDOW if scale is None else max(MIN_WINDOW, int(round(scale)))
+    return min(window, min(x.shape[0] for x in scaled) // 2)
 
 
 def descriptor_scale(scaled: list[np.ndarray], stride: int) -> int:
