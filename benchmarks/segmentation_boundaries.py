@@ -211,6 +211,10 @@ is kept, and each variant below replaces only what turns them into change points
   over the channels of each one's least-squares change across the window) above what noise alone gives
   (``ν² = Σ_c 12 σ_c² / w``, ``σ_c`` each channel's ``noise_level``), clustered again: whether and how fast the
   motion moves, whichever direction (a reach and a hold differ there, wherever they are);
+  ``speed_scales_2``, ``speed_scales_3``: the library's energy block with that log speed over ``w`` and ``4 w``
+  (and ``16 w``; each at most half the recording) as more columns, in the log's units as ``energy_speed``: a
+  move slower than a window (a reach over many) leaves its noise only over several windows, where an
+  oscillation comes back;
 * ``raw_line_test``, ``raw_likelihood_test``: the current path, then every change point kept only where
   splitting the raw (z-scored) recording there is significant at ``0.01 / T``, on the stretch of two
   windows either side: the F-test of one line per channel against two (``spectral.prune_boundaries``),
@@ -283,7 +287,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy", "kmeans_states_20", "kmeans_states_40",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "with_level", "robust_background_window", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "speed_scales_2", "speed_scales_3", "with_level", "robust_background_window", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
             "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_shapes", "speed_block", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
@@ -1017,6 +1021,24 @@ def _speed_block(f: dict[str, Any]) -> dict[str, Any]:
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
+def _speed_scales(f: dict[str, Any], n_scales: int) -> dict[str, Any]:
+    """The stage-3 rows with the log speed of ``_log_speed_rows`` over ``w, 4 w, ...`` (``n_scales`` of them, each at most
+    half the recording) as more columns of the energy block, in its log units (``speed_scales_2``, ``speed_scales_3``):
+    a slow move (a reach of many windows) leaves its noise only over more than one window, where an oscillation returns."""
+    from segpromp.segmentation.deep import _z_scored
+
+    x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
+    window, stride = int(f["window"]), int(f["stride"])
+    lengths = [window * 4**k for k in range(n_scales) if window * 4**k <= x[0].shape[0] // 2]
+    speed = np.concatenate([_log_speed_rows(x, w, stride)[0] for w in lengths], axis=1)
+    rows = min(len(speed), len(f["features"]))
+    speed = speed[:rows] - speed[:rows].mean(axis=0)
+    columns = ENERGY_COLUMNS + speed.shape[1]
+    energy = np.concatenate([_energy(f)[:rows] * math.sqrt(ENERGY_COLUMNS), speed], axis=1) / math.sqrt(columns)
+    features = np.concatenate([_without_energy(f)[:rows], energy], axis=1)
+    return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
+
+
 def _log_amplitude_descriptors(f: dict[str, Any], log: str = "second_difference") -> dict[str, Any]:
     """The stage-3 rows with the raw descriptors, local level included, and their two amplitudes on a log scale
     (``_log_amplitudes``, ``log="first_difference"``: the library's rows until 2026-12-24), or linear
@@ -1432,6 +1454,9 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
             weights[:n_old] = 1.0
         features = g["features"] * weights
         g = dict(g, features=features, labels=cluster_states(features, None, 0)[0])
+        return _path(g, g["labels"])
+    if name in ("speed_scales_2", "speed_scales_3"):
+        g = _speed_scales(f, int(name[-1]))
         return _path(g, g["labels"])
     if name == "energy_speed":
         speed = _log_speed(f)
