@@ -214,7 +214,11 @@ is kept, and each variant below replaces only what turns them into change points
   ``speed_scales_2``, ``speed_scales_3``: the library's energy block with that log speed over ``w`` and ``4 w``
   (and ``16 w``; each at most half the recording) as more columns, in the log's units as ``energy_speed``: a
   move slower than a window (a reach over many) leaves its noise only over several windows, where an
-  oscillation comes back;
+  oscillation comes back; ``speed_scales_2_edge``, ``speed_scales_3_edge``, ``speed_scales_all_edge`` (every
+  ``w 4^k`` up to half the recording): the same with each speed over more than one window read on whichever of
+  the windows that end at, are centred on or start at each step fits its line best (Kuwahara's edge-preserving
+  choice, ``_edge_log_speed_rows``), so that it does not smear across a change point; ``speed_scales_3_edges``
+  the one over one window read so too;
 * ``raw_line_test``, ``raw_likelihood_test``: the current path, then every change point kept only where
   splitting the raw (z-scored) recording there is significant at ``0.01 / T``, on the stretch of two
   windows either side: the F-test of one line per channel against two (``spectral.prune_boundaries``),
@@ -287,7 +291,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy", "kmeans_states_20", "kmeans_states_40",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "speed_scales_2", "speed_scales_3", "with_level", "robust_background_window", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "speed_scales_2", "speed_scales_3", "speed_scales_2_edge", "speed_scales_3_edge", "speed_scales_3_edges", "speed_scales_all_edge", "with_level", "robust_background_window", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
             "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_shapes", "speed_block", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
@@ -1013,6 +1017,25 @@ def _log_speed_rows(scaled: list[np.ndarray], window: int, stride: int) -> list[
     return [np.log(np.linalg.norm(window_features(x, [window])[:, d : 2 * d], axis=1) + floor)[::stride, None] for x in scaled]
 
 
+def _edge_log_speed_rows(scaled: list[np.ndarray], window: int, stride: int) -> list[np.ndarray]:
+    """``_log_speed_rows`` read, at every step, on whichever of the windows that end at it, are centred on it or
+    start at it has the least spread about its line, summed over the channels (Kuwahara's edge-preserving choice):
+    a window that straddles a change point fits one line worst, so a long window's speed does not smear across it."""
+    from segpromp.segmentation.features import noise_level, window_features
+
+    d = scaled[0].shape[1]
+    floor = max(math.sqrt(float(np.sum(12.0 * noise_level(scaled) ** 2 / window))), 1e-3)
+    out = []
+    for x in scaled:
+        stats = window_features(x, [window])
+        change, misfit = np.linalg.norm(stats[:, d : 2 * d], axis=1), np.sum(stats[:, 2 * d :] ** 2, axis=1)
+        steps = np.arange(x.shape[0])
+        sides = np.stack([np.clip(steps + shift, 0, x.shape[0] - 1) for shift in (-(window // 2), 0, window // 2)])
+        best = sides[np.argmin(misfit[sides], axis=0), steps]
+        out.append(np.log(change[best] + floor)[::stride, None])
+    return out
+
+
 def _speed_block(f: dict[str, Any]) -> dict[str, Any]:
     """The stage-3 rows with the log speed over one window above the noise's as another block, clustered again."""
     speed = _log_speed(f)
@@ -1021,16 +1044,19 @@ def _speed_block(f: dict[str, Any]) -> dict[str, Any]:
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
-def _speed_scales(f: dict[str, Any], n_scales: int) -> dict[str, Any]:
+def _speed_scales(f: dict[str, Any], n_scales: int, edge: bool = False, every_scale: bool = False) -> dict[str, Any]:
     """The stage-3 rows with the log speed of ``_log_speed_rows`` over ``w, 4 w, ...`` (``n_scales`` of them, each at most
     half the recording) as more columns of the energy block, in its log units (``speed_scales_2``, ``speed_scales_3``):
-    a slow move (a reach of many windows) leaves its noise only over more than one window, where an oscillation returns."""
+    a slow move (a reach of many windows) leaves its noise only over more than one window, where an oscillation returns.
+    With ``edge``, the speeds over more than one window read edge-preserving (``_edge_log_speed_rows``), with
+    ``every_scale`` the one over one window too."""
     from segpromp.segmentation.deep import _z_scored
 
     x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
     window, stride = int(f["window"]), int(f["stride"])
     lengths = [window * 4**k for k in range(n_scales) if window * 4**k <= x[0].shape[0] // 2]
-    speed = np.concatenate([_log_speed_rows(x, w, stride)[0] for w in lengths], axis=1)
+    rows_of = _edge_log_speed_rows if edge else _log_speed_rows
+    speed = np.concatenate([(rows_of if w > window or every_scale else _log_speed_rows)(x, w, stride)[0] for w in lengths], axis=1)
     rows = min(len(speed), len(f["features"]))
     speed = speed[:rows] - speed[:rows].mean(axis=0)
     columns = ENERGY_COLUMNS + speed.shape[1]
@@ -1455,8 +1481,9 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         features = g["features"] * weights
         g = dict(g, features=features, labels=cluster_states(features, None, 0)[0])
         return _path(g, g["labels"])
-    if name in ("speed_scales_2", "speed_scales_3"):
-        g = _speed_scales(f, int(name[-1]))
+    if name.startswith("speed_scales_"):
+        count = name.split("_")[2]
+        g = _speed_scales(f, 64 if count == "all" else int(count), edge=name.endswith(("_edge", "_edges")), every_scale=name.endswith("_edges"))
         return _path(g, g["labels"])
     if name == "energy_speed":
         speed = _log_speed(f)
