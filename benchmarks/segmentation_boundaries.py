@@ -283,7 +283,7 @@ import regime_codes
 import state_path
 from segpromp.segmentation import boundaries
 from segpromp.segmentation.deep import _eigengap_scores, cluster_states
-from segpromp.segmentation.features import dominant_period, fundamental_period, standardised_block
+from segpromp.segmentation.features import dominant_period, fundamental_period, speed_lengths, standardised_block
 from segpromp.segmentation.metrics import adjusted_rand, covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
@@ -291,7 +291,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "absolute_eigengap", "mdl_state_count", "evidence_state_count", "prediction_strength", "micro_states_occupancy", "kmeans_states_20", "kmeans_states_40",
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
-            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "speed_scales_2", "speed_scales_3", "speed_scales_2_edge", "speed_scales_3_edge", "speed_scales_3_edges", "speed_scales_all_edge", "with_level", "robust_background_window", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
+            "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "speed_scales_2", "speed_scales_3", "speed_scales_2_edge", "speed_scales_3_edge", "speed_scales_3_edges", "speed_scales_3_edges_reliable", "speed_scales_all_edge", "without_speeds", "with_level", "robust_background_window", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
             "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_shapes", "speed_block", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
 STATE_COUNTS = range(1, 11)
@@ -302,6 +302,20 @@ class _Recording(sp.DeepSegmenter):
 
     def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
         self.state_features_ = super()._state_features(scaled, hidden)
+        return self.state_features_
+
+    def _energy_width(self, scaled) -> int:  # type: ignore[no-untyped-def]
+        """Columns of the library's energy block: the log energy's, then the speeds' (``features.log_speeds``)."""
+        return ENERGY_COLUMNS + len(speed_lengths(self.window_, min(x.shape[0] for x in scaled)))
+
+
+class _WithoutSpeeds(_Recording):
+    """``_Recording`` whose energy block is the log energy alone, without the speeds (the library until 2026-12-24)."""
+
+    def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
+        rows = super()._state_features(scaled, hidden)
+        energy = np.concatenate([e[:: self.stride_] for e in _library_log_energy(scaled, self.stride_)])
+        self.state_features_ = np.concatenate([rows[:, : -self._energy_width(scaled)], (energy - energy.mean(axis=0)) / math.sqrt(ENERGY_COLUMNS)], axis=1)
         return self.state_features_
 
 
@@ -369,7 +383,7 @@ def _fit(args: tuple[np.ndarray, dict[str, Any]]) -> dict[str, Any]:
     model = _LevelFree if settings.pop("level_free", False) else _Aligned if settings.pop("aligned", False) else _Recording
     seg = model(**{"verbose": False, **settings}).fit(x)
     return {"features": seg.state_features_, "labels": seg.window_states_, "window": seg.window_, "stride": seg.stride_, "horizon": seg._horizon(),
-            "n_learned": seg.hidden_states_.shape[1],
+            "n_learned": seg.hidden_states_.shape[1], "n_energy": seg._energy_width([x.reshape(len(x), -1)]),
             "embedding": standardised_block(uniform_filter1d(seg.embedding_, size=seg._horizon(), axis=0, mode="nearest"))}
 
 
@@ -979,7 +993,7 @@ def _descriptors_one_window(f: dict[str, Any]) -> dict[str, Any]:
     raw = local_descriptors(_z_scored([x]), w0, median_sizes=(4 * w0 + 1,), scales=(f["window"],))[0][:: f["stride"]]
     learned = f["features"][:, : f["n_learned"]]
     rows = min(len(raw), len(learned))
-    features = np.concatenate([learned[:rows], standardised_block(raw[:rows]), _energy(f)[:rows]], axis=1)
+    features = np.concatenate([learned[:rows], standardised_block(raw[:rows]), _library_energy(f)[:rows]], axis=1)
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
@@ -988,13 +1002,32 @@ ENERGY_COLUMNS = 2
 
 
 def _energy(f: dict[str, Any]) -> np.ndarray:
-    """The library's energy block of the stage-3 rows (``features.log_energy`` in its own units)."""
-    return f["features"][:, -ENERGY_COLUMNS:]
+    """The library's energy block of the stage-3 rows without its speeds: ``features.log_energy`` alone in its own units,
+    centred and over ``√2`` (the library's block until it took in ``features.log_speeds``), recomputed."""
+    from segpromp.segmentation.deep import _z_scored
+
+    x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
+    energy = _library_log_energy(x, int(f["stride"]))[0][:: int(f["stride"])]
+    return (energy - energy.mean(axis=0)) / math.sqrt(ENERGY_COLUMNS)
+
+
+def _library_log_energy(scaled: list[np.ndarray], stride: int) -> list[np.ndarray]:
+    """``features.log_energy`` of each (scaled) recording at DeepSegmenter's descriptor scale, per step."""
+    from segpromp.segmentation.deep import descriptor_scale
+    from segpromp.segmentation.features import log_energy
+
+    w0 = descriptor_scale(scaled, stride)
+    return log_energy(scaled, w0, median_sizes=(4 * w0 + 1,), scales=(2 * w0,))
+
+
+def _library_energy(f: dict[str, Any]) -> np.ndarray:
+    """The library's energy block of the stage-3 rows, as it clustered it: the log energy and the weighted speeds."""
+    return f["features"][:, -int(f["n_energy"]) :]
 
 
 def _without_energy(f: dict[str, Any]) -> np.ndarray:
-    """The library's stage-3 rows without their energy block: the GRU states and the raw descriptors."""
-    return f["features"][:, :-ENERGY_COLUMNS]
+    """The library's stage-3 rows without their energy block (log energy and speeds): the GRU states and the raw descriptors."""
+    return f["features"][:, : -int(f["n_energy"])]
 
 
 def _log_speed(f: dict[str, Any]) -> np.ndarray:
@@ -1044,12 +1077,14 @@ def _speed_block(f: dict[str, Any]) -> dict[str, Any]:
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
-def _speed_scales(f: dict[str, Any], n_scales: int, edge: bool = False, every_scale: bool = False) -> dict[str, Any]:
+def _speed_scales(f: dict[str, Any], n_scales: int, edge: bool = False, every_scale: bool = False, reliable: bool = False) -> dict[str, Any]:
     """The stage-3 rows with the log speed of ``_log_speed_rows`` over ``w, 4 w, ...`` (``n_scales`` of them, each at most
     half the recording) as more columns of the energy block, in its log units (``speed_scales_2``, ``speed_scales_3``):
     a slow move (a reach of many windows) leaves its noise only over more than one window, where an oscillation returns.
     With ``edge``, the speeds over more than one window read edge-preserving (``_edge_log_speed_rows``), with
-    ``every_scale`` the one over one window too."""
+    ``every_scale`` the one over one window too. With ``reliable``, each speed weighted by its ``_reliability`` one
+    of its own lengths apart (two estimates that share no sample), and the block over the root of its columns' squared
+    weights: a speed that only carries noise weighs nothing, and the block is the library's."""
     from segpromp.segmentation.deep import _z_scored
 
     x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
@@ -1060,6 +1095,9 @@ def _speed_scales(f: dict[str, Any], n_scales: int, edge: bool = False, every_sc
     rows = min(len(speed), len(f["features"]))
     speed = speed[:rows] - speed[:rows].mean(axis=0)
     columns = ENERGY_COLUMNS + speed.shape[1]
+    if reliable:
+        weights = np.array([_reliability(speed[:, [k]], max(1, round(w / stride)))[0] for k, w in enumerate(lengths)])
+        speed, columns = speed * weights, ENERGY_COLUMNS + float(np.sum(weights**2))
     energy = np.concatenate([_energy(f)[:rows] * math.sqrt(ENERGY_COLUMNS), speed], axis=1) / math.sqrt(columns)
     features = np.concatenate([_without_energy(f)[:rows], energy], axis=1)
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
@@ -1076,7 +1114,7 @@ def _log_amplitude_descriptors(f: dict[str, Any], log: str = "second_difference"
     raw = _log_amplitudes(raw, x, log)[0][:: f["stride"]]
     learned = f["features"][:, : f["n_learned"]]
     rows = min(len(raw), len(learned))
-    features = np.concatenate([learned[:rows], standardised_block(raw[:rows]), _energy(f)[:rows]], axis=1)
+    features = np.concatenate([learned[:rows], standardised_block(raw[:rows]), _library_energy(f)[:rows]], axis=1)
     return dict(f, features=features, labels=cluster_states(features, None, 0)[0])
 
 
@@ -1166,7 +1204,8 @@ class _LogEnergy(_Recording):
 
     def _state_features(self, scaled, hidden):  # type: ignore[no-untyped-def]
         rows = super()._state_features(scaled, hidden)
-        self.state_features_ = np.concatenate([rows[:, :-ENERGY_COLUMNS], standardised_block(rows[:, -ENERGY_COLUMNS:])], axis=1)
+        n = self._energy_width(scaled)
+        self.state_features_ = np.concatenate([rows[:, :-n], standardised_block(rows[:, -n:])], axis=1)
         return self.state_features_
 
 
@@ -1203,7 +1242,7 @@ class _LogAmplitudes(_Recording):
         library = super()._state_features(scaled, hidden)
         raw = _log_amplitudes(_library_descriptors(scaled, self.stride_), scaled, self.floor)
         raw = standardised_block(np.concatenate([r[:: self.stride_] for r in raw]))
-        self.state_features_ = np.concatenate([library[:, : hidden[0].shape[1]], raw, library[:, -ENERGY_COLUMNS:]], axis=1)
+        self.state_features_ = np.concatenate([library[:, : hidden[0].shape[1]], raw, library[:, -self._energy_width(scaled):]], axis=1)
         return self.state_features_
 
 
@@ -1216,7 +1255,8 @@ class _NotCentred(_Recording):
 
 
 class _Previous(_LogAmplitudes, _NotCentred):
-    """The library until 2026-12-24: the local level among the raw descriptors, the recordings fitted together not centred."""
+    """The library before two of its changes of 2026-12-24: the local level among the raw descriptors, the recordings fitted
+    together not centred (with the speeds of its energy block, which came after)."""
 
 
 class _JointCount:
@@ -1248,6 +1288,7 @@ def grating_joint(seeds: list[int], floors: list[str | None]) -> dict[str, list[
         for seed in seeds:
             model = (_Recording if floor in (None, "nearest_windows") else _LogEnergy if floor in ("energy", "energy_nearest")
                      else _SpeedBlock if floor == "speed_block" else _NotCentred if floor == "not_centred" else _Previous if floor == "previous"
+                     else _WithoutSpeeds if floor == "without_speeds"
                      else type("_Floored", (_LogAmplitudes,), {"floor": "first_difference" if floor == "with_level" else floor}))
             extra = {"nearest_windows": True} if floor in ("nearest_windows", "energy_nearest") else {}
             seg = model(random_state=seed, verbose=False, **extra).fit(data.demos)
@@ -1481,9 +1522,13 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         features = g["features"] * weights
         g = dict(g, features=features, labels=cluster_states(features, None, 0)[0])
         return _path(g, g["labels"])
+    if name == "without_speeds":
+        features = np.concatenate([_without_energy(f), _energy(f)], axis=1)
+        g = dict(f, features=features, labels=cluster_states(features, None, 0)[0])
+        return _path(g, g["labels"])
     if name.startswith("speed_scales_"):
         count = name.split("_")[2]
-        g = _speed_scales(f, 64 if count == "all" else int(count), edge=name.endswith(("_edge", "_edges")), every_scale=name.endswith("_edges"))
+        g = _speed_scales(f, 64 if count == "all" else int(count), edge="_edge" in name, every_scale="_edges" in name, reliable=name.endswith("_reliable"))
         return _path(g, g["labels"])
     if name == "energy_speed":
         speed = _log_speed(f)
@@ -1687,6 +1732,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     floors += ["nearest_windows"] if "nearest_windows" in args.variants else []
     floors += ["energy_nearest"] if "log_energy_nearest" in args.variants else []
     floors += ["speed_block"] if "speed_block" in args.variants else []
+    floors += ["without_speeds"] if "without_speeds" in args.variants else []
     floors += ["with_level", "not_centred", "previous"] if "with_level" in args.variants else []
     joint = grating_joint(args.joint_seeds or args.seeds, [None, *floors]) if args.grating_joint else {}
     out = emit({"quick": args.quick, "seeds": args.seeds, "joint_seeds": args.joint_seeds or args.seeds, "variants": results, "by_seed": by_seed, "state_counts": state_counts,

@@ -226,6 +226,32 @@ def test_more_than_ten_recurring_states_are_found() -> None:
     assert covering(np.arange(120, x.shape[0], 120), seg.change_points_, x.shape[0]) > 0.95
 
 
+def test_a_reach_slower_than_a_window_is_not_a_hold() -> None:
+    """Holds, minimum-jerk reaches of 2 000 steps and an oscillation of period 20 (the window): over one
+    window a reach barely leaves its noise, over sixteen it does (features.log_speeds); without the speeds
+    the covering is 0.61."""
+    from segpromp.segmentation.metrics import covering
+
+    rng = np.random.default_rng(0)
+    direction = np.array([1.0, 0.5, -0.3]) / np.linalg.norm([1.0, 0.5, -0.3])
+    parts, position = [], np.zeros(3)
+    for kind in ("hold", "reach", "oscillation", "hold", "reach", "oscillation", "hold"):
+        if kind == "hold":
+            part = np.repeat(position[None], 800, axis=0)
+        elif kind == "reach":
+            s = np.linspace(0.0, 1.0, 2000)[:, None]
+            part = position + (10 * s**3 - 15 * s**4 + 6 * s**5) * (rng.uniform(-1.5, 1.5, 3) - position)
+        else:
+            part = position + 0.5 * np.sin(2 * np.pi * np.arange(1, 801)[:, None] / 20) * direction
+        parts.append(part)
+        position = part[-1]
+    x = np.concatenate(parts) + 0.02 * rng.standard_normal((sum(len(p) for p in parts), 3))
+    truth = np.cumsum([len(p) for p in parts])[:-1]
+    seg = DeepSegmenter(random_state=0, **{**FAST, "window": None}).fit(x)
+    assert seg.window_ == 20
+    assert covering(truth, seg.change_points_, x.shape[0]) > 0.7
+
+
 def test_a_recordings_offset_is_not_a_state() -> None:
     """The same two phases in three recordings, each shifted as a whole (another start, a sensor placed
     elsewhere): fitted together, each one's rows centred on their own mean, they share their labels."""

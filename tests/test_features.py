@@ -17,8 +17,11 @@ from segpromp.segmentation.features import (
     fundamental_period,
     local_descriptors,
     log_energy,
+    log_speeds,
     motion_scale,
     noise_level,
+    reliability,
+    speed_lengths,
     standardised_block,
 )
 
@@ -316,3 +319,42 @@ def test_motion_scale_of_noise_alone_is_none_and_bad_input() -> None:
     assert motion_scale([np.ones((3, 2))]) is None  # no lag within half of it
     with pytest.raises(ValidationError):
         motion_scale([np.array([[0.0], [np.nan], [1.0]])])
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.floats(-0.05, 0.05).filter(lambda v: abs(v) > 1e-3), min_size=1, max_size=4), st.integers(8, 40))
+def test_log_speeds_of_a_ramp_are_its_change_over_each_length(velocity: list[float], window: int) -> None:
+    v = np.array(velocity)
+    x = np.arange(2000.0)[:, None] * v
+    (speeds,) = log_speeds([x], window)
+    lengths = speed_lengths(window, 2000)
+    assert lengths == [n for n in (window, 4 * window, 16 * window) if n == window or n <= 1000] and speeds.shape == (2000, len(lengths))
+    sigma2 = np.sum(noise_level([x]) ** 2)  # median |Δx| / (0.6745 √2) of each channel
+    for k, n in enumerate(lengths):
+        inside = speeds[n : 2000 - n, k]
+        floor = max(np.sqrt(12 * sigma2 / n), 1e-3)
+        np.testing.assert_allclose(inside, np.log(np.linalg.norm(v) * n + floor), rtol=1e-6)  # moving sums round off
+
+
+def test_log_speeds_do_not_smear_a_change_point() -> None:
+    # a hold, then a ramp: over 4 w = 160 steps, a centred window that straddles the change reads part of the
+    # ramp; the window that lies on one side does not
+    rng = np.random.default_rng(0)
+    t = np.arange(3000)
+    x = (np.maximum(t - 1500, 0) * 0.01)[:, None] + 0.01 * rng.standard_normal((3000, 1))
+    (speeds,) = log_speeds([x], 40)
+    far_hold, far_ramp = np.median(speeds[500:1000, 1]), np.median(speeds[2000:2500, 1])
+    middle = 0.5 * (far_hold + far_ramp)
+    assert far_ramp - far_hold > 3.0
+    assert np.all(speeds[1500 - 70 : 1495, 1] < middle) and np.all(speeds[1505 : 1500 + 70, 1] > middle)
+
+
+def test_reliability_of_noise_and_of_phases() -> None:
+    rng = np.random.default_rng(0)
+    noise = rng.standard_normal((4000, 1))
+    phases = np.repeat(rng.standard_normal(8), 500)[:, None] + 0.1 * rng.standard_normal((4000, 1))
+    weights = reliability([np.hstack([noise, phases])[:2000], np.hstack([noise, phases])[2000:]], [10, 10])
+    assert weights[0] < 0.1 and weights[1] > 0.9
+    assert reliability([phases[:5]], [10])[0] == 1.0  # no two rows that far apart: nothing to tell noise from
+    with pytest.raises(ValidationError, match="lags"):
+        reliability([phases], [0])

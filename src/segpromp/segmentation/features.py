@@ -36,6 +36,9 @@ __all__ = [
     "local_descriptors",
     "log_energy",
     "amplitude_norms",
+    "speed_lengths",
+    "log_speeds",
+    "reliability",
     "standardised_block",
     "Windows",
 ]
@@ -442,6 +445,78 @@ def amplitude_norms(scaled: list[np.ndarray], w0: int, median_sizes: Any, scales
     # local_descriptors' blocks of d columns: the medians, then level, slope, spread at each scale
     amplitudes = [*range(n_medians), *(n_medians + 3 * s + 2 for s in range(n_scales))]
     return [np.linalg.norm(rows.reshape(rows.shape[0], -1, d)[:, amplitudes], axis=2) for rows in local_descriptors(scaled, w0, median_sizes, scales)]
+
+
+def speed_lengths(window: int, shortest: int, n_scales: int = 3) -> list[int]:
+    """The lengths :func:`log_speeds` reads: ``window · 4^k`` for ``k < n_scales``, each longer one at most ``shortest // 2``."""
+    window = check_int(window, "window", minimum=2)
+    n_scales = check_int(n_scales, "n_scales", minimum=1)
+    return [window * 4**k for k in range(n_scales) if k == 0 or window * 4**k <= shortest // 2]
+
+
+def log_speeds(scaled: list[np.ndarray], window: int, n_scales: int = 3) -> list[np.ndarray]:
+    """How fast the whole body moves over ``window, 4 window, 16 window, ...`` steps, per step, on a log scale.
+
+    At each length ``L`` of :func:`speed_lengths`: the norm over the channels of each one's least-squares
+    change across ``L`` steps (:func:`window_features`' slope times ``L``), as ``log(v + ν_L)`` above what
+    white noise alone gives, ``ν_L² = Σ_c 12 σ_c² / L`` (``σ_c`` each channel's :func:`noise_level`; at least
+    0.001). A move slower than a window, a reach over many, leaves its noise only over several windows,
+    where an oscillation comes back; a hold never does.
+
+    A window that straddles a change point smears it over ``L`` steps: each step reads the change of
+    whichever of the three windows of ``L`` steps that end at it, are centred on it or start at it fits
+    its line best (least spread about it, summed over the channels: Kuwahara's edge-preserving choice),
+    which lies within one phase wherever one does.
+
+    Returns
+    -------
+    list of ndarray, each (T_i, len(speed_lengths(window, min T_i, n_scales)))
+    """
+    d = scaled[0].shape[1]
+    lengths = speed_lengths(window, min(x.shape[0] for x in scaled), n_scales)
+    sigma2 = float(np.sum(noise_level(scaled) ** 2))
+    out = []
+    for x in scaled:
+        steps = np.arange(x.shape[0])
+        columns = []
+        for length in lengths:
+            stats = window_features(x, [length])
+            change, misfit = np.linalg.norm(stats[:, d : 2 * d], axis=1), np.sum(stats[:, 2 * d :] ** 2, axis=1)
+            sides = np.clip(steps + np.array([[-(length // 2)], [0], [length // 2]]), 0, x.shape[0] - 1)
+            chosen = sides[np.argmin(misfit[sides], axis=0), steps]
+            columns.append(np.log(change[chosen] + max(math.sqrt(12.0 * sigma2 / length), 1e-3)))
+        out.append(np.stack(columns, axis=1))
+    return out
+
+
+def reliability(rows: list[np.ndarray], lags: Any) -> np.ndarray:
+    """Each column's share of variance that is not the noise of its estimate: ``1 − ½ mean(Δ²) / var``, in ``[0, 1]``.
+
+    ``Δ`` are the column's differences ``lags[k]`` rows apart within each recording: where two estimates that
+    share no sample differ as much as any two rows, the column only carries noise (0); where it changes only
+    between phases, it is all signal (1).
+
+    Parameters
+    ----------
+    rows : list of ndarray, each (n_i, C)
+        The columns of each recording, rows in time order.
+    lags : sequence of int
+        For each column, how many rows apart its estimates share no sample.
+
+    Returns
+    -------
+    ndarray of shape (C,)
+    """
+    stacked = np.concatenate(rows)
+    variance = stacked.var(axis=0)
+    out = np.ones(stacked.shape[1])
+    for k, lag in enumerate(lags):
+        lag = check_int(lag, "lags", minimum=1)
+        steps = [r[lag:, k] - r[:-lag, k] for r in rows if r.shape[0] > lag]
+        if steps:
+            noise = 0.5 * float(np.mean(np.concatenate(steps) ** 2))
+            out[k] = min(1.0, max(0.0, 1.0 - noise / max(float(variance[k]), 1e-12)))
+    return out
 
 
 def standardised_block(features: np.ndarray) -> np.ndarray:

@@ -23,7 +23,10 @@ For one recording or several at once (needs ``segpromp[deep]``, i.e. torch), in 
    variance of 1, and with the
    same two amplitudes over all channels together
    (:func:`~segpromp.segmentation.features.log_energy`: how much the whole body moves, whatever
-   the direction), a block in the log's own units, are clustered
+   the direction) and how fast it moves over one window, four and sixteen
+   (:func:`~segpromp.segmentation.features.log_speeds`, edge-preserving: a reach slower than a window
+   is a hold over one window), each speed weighted by its
+   :func:`~segpromp.segmentation.features.reliability`, a block in the log's own units, are clustered
    on a Gaussian-affinity kNN graph; the number of states is where the relative eigengap of the
    normalised Laplacian most exceeds the one of a drift without states,
    ``argmax_K (λ_{K+1} / λ_K) ((K − 1) / K)²``, over every ``K`` that the graph can hold
@@ -59,7 +62,18 @@ from ..._validation import check_int, check_random_state, check_real
 from ...exceptions import ValidationError
 from ..base import BaseSegmenter
 from ..boundaries import change_point_cost, nearest_rows, regime_paths
-from ..features import MIN_WINDOW, Windows, fundamental_period, local_descriptors, log_energy, motion_scale, standardised_block
+from ..features import (
+    MIN_WINDOW,
+    Windows,
+    fundamental_period,
+    local_descriptors,
+    log_energy,
+    log_speeds,
+    motion_scale,
+    reliability,
+    speed_lengths,
+    standardised_block,
+)
 from . import networks
 from .networks import Training, manifold_penalty, torch_module
 
@@ -355,8 +369,16 @@ class DeepSegmenter(BaseSegmenter):
         # weighing as a block); chosen over the two blocks alone by leave-one-suite-out on every fold
         # (benchmarks/segmentation_boundaries.py)
         energy = np.concatenate([e[:: self.stride_] for e in log_energy(scaled, w0, **scales)])
-        energy = (energy - energy.mean(axis=0)) / math.sqrt(energy.shape[1])
-        return np.concatenate([learned, raw, energy], axis=1)
+        # in the same block and units, how fast the motion moves over one window, four and sixteen (a reach
+        # slower than a window is a hold over one window), read edge-preserving; each weighted by its
+        # reliability, so that a speed which only carries noise weighs nothing (chosen by leave-one-suite-out
+        # on every fold: benchmarks/segmentation_boundaries.py, variants without_speeds, speed_scales_*)
+        speeds = [v[:: self.stride_] for v in log_speeds(scaled, self.window_)]
+        lengths = speed_lengths(self.window_, min(x.shape[0] for x in scaled))
+        weights = reliability(speeds, [max(1, round(n / self.stride_)) for n in lengths])
+        block = np.concatenate([energy, np.concatenate(speeds) * weights], axis=1)
+        block = (block - block.mean(axis=0)) / math.sqrt(energy.shape[1] + float(np.sum(weights**2)))
+        return np.concatenate([learned, raw, block], axis=1)
 
     def _boundaries(self, states: list[np.ndarray], features: list[np.ndarray], sizes: list[int], p: dict[str, Any]) -> list[np.ndarray]:
         """Stage 4: each recording's window states and nearest windows cut into the phases of minimum description length, per step."""
