@@ -143,8 +143,8 @@ class DeepSegmenter(BaseSegmenter):
         Also code each window's nearest window in the clustered rows (among those that share no
         sample with it) in the boundary criterion, inside its phase or not: ClaSP's signal, which
         tells apart phases whose windows pass through the same states in the same shares (a
-        recording of repeated patterns, one shape per segment). Off by default: over
-        ``random_state`` 0-2 it raised TSSB from 0.691 to 0.747 and the paper's trajectories from
+        recording of repeated patterns, one shape per segment). Off by default: measured before the
+        speeds joined the energy block, over ``random_state`` 0-2 it raised TSSB from 0.691 to 0.747 and the paper's trajectories from
         0.702 to 0.706, but lowered grating from 0.900 to 0.885, BasicMotions from 0.883 to 0.875,
         synthetic_wide from 0.753 to 0.749 and reach_hold from 0.678 to 0.671, and the 12 grating
         demos fitted at once keep less of their common phase types (with the true three states
