@@ -1052,21 +1052,10 @@ def _log_speed_rows(scaled: list[np.ndarray], window: int, stride: int) -> list[
 
 def _edge_log_speed_rows(scaled: list[np.ndarray], window: int, stride: int) -> list[np.ndarray]:
     """``_log_speed_rows`` read, at every step, on whichever of the windows that end at it, are centred on it or
-    start at it has the least spread about its line, summed over the channels (Kuwahara's edge-preserving choice):
-    a window that straddles a change point fits one line worst, so a long window's speed does not smear across it."""
-    from segpromp.segmentation.features import noise_level, window_features
+    start at it fits its line best (``features.log_speeds`` over ``window`` alone), at every window centre."""
+    from segpromp.segmentation.features import log_speeds
 
-    d = scaled[0].shape[1]
-    floor = max(math.sqrt(float(np.sum(12.0 * noise_level(scaled) ** 2 / window))), 1e-3)
-    out = []
-    for x in scaled:
-        stats = window_features(x, [window])
-        change, misfit = np.linalg.norm(stats[:, d : 2 * d], axis=1), np.sum(stats[:, 2 * d :] ** 2, axis=1)
-        steps = np.arange(x.shape[0])
-        sides = np.stack([np.clip(steps + shift, 0, x.shape[0] - 1) for shift in (-(window // 2), 0, window // 2)])
-        best = sides[np.argmin(misfit[sides], axis=0), steps]
-        out.append(np.log(change[best] + floor)[::stride, None])
-    return out
+    return [v[::stride] for v in log_speeds(scaled, window, n_scales=1)]
 
 
 def _speed_block(f: dict[str, Any]) -> dict[str, Any]:
