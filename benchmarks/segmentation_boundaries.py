@@ -1199,12 +1199,11 @@ class _LogEnergy(_Recording):
 
 
 def _reliability(x: np.ndarray, lag: int) -> np.ndarray:
-    """Each column's share of variance that is not the noise of its estimate: ``1 − ½ mean(Δ²) / var``, ``Δ`` its
-    differences ``lag`` rows apart (clipped to [0, 1])."""
-    if x.shape[0] <= lag:
-        return np.ones(x.shape[1])
-    noise = 0.5 * np.mean((x[lag:] - x[:-lag]) ** 2, axis=0)
-    return np.clip(1.0 - noise / np.maximum(x.var(axis=0), 1e-12), 0.0, 1.0)
+    """Each column's share of variance that is not the noise of its estimate (``features.reliability``), every
+    column's differences ``lag`` rows apart."""
+    from segpromp.segmentation.features import reliability
+
+    return reliability([x], [lag] * x.shape[1])
 
 
 def _log_energy_descriptors(f: dict[str, Any], speed: bool = False, median: bool = False, units: bool = False, spread_only: bool = False) -> dict[str, Any]:

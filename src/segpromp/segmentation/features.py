@@ -468,6 +468,15 @@ def log_speeds(scaled: list[np.ndarray], window: int, n_scales: int = 3) -> list
     its line best (least spread about it, summed over the channels: Kuwahara's edge-preserving choice),
     which lies within one phase wherever one does.
 
+    Parameters
+    ----------
+    scaled : list of ndarray, each (T_i, D)
+        The recordings, each channel scaled as the caller clusters them.
+    window : int
+        The shortest length, in steps (the segmenter's window).
+    n_scales : int
+        How many lengths, each four times the one before.
+
     Returns
     -------
     list of ndarray, each (T_i, len(speed_lengths(window, min T_i, n_scales)))
