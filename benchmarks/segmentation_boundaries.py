@@ -218,7 +218,10 @@ is kept, and each variant below replaces only what turns them into change points
   ``w 4^k`` up to half the recording): the same with each speed over more than one window read on whichever of
   the windows that end at, are centred on or start at each step fits its line best (Kuwahara's edge-preserving
   choice, ``_edge_log_speed_rows``), so that it does not smear across a change point; ``speed_scales_3_edges``
-  the one over one window read so too;
+  the one over one window read so too; ``speed_scales_3_edges_reliable``: that, each speed weighted by its
+  ``features.reliability`` (the library's block since 2026-12-24, rebuilt from the fits); ``without_speeds``: the
+  library's rows with the log energy alone in their energy block (the library until then; also a floor of
+  ``--grating-joint``);
 * ``raw_line_test``, ``raw_likelihood_test``: the current path, then every change point kept only where
   splitting the raw (z-scored) recording there is significant at ``0.01 / T``, on the stretch of two
   windows either side: the F-test of one line per channel against two (``spectral.prune_boundaries``),
@@ -283,7 +286,7 @@ import regime_codes
 import state_path
 from segpromp.segmentation import boundaries
 from segpromp.segmentation.deep import _eigengap_scores, cluster_states
-from segpromp.segmentation.features import dominant_period, fundamental_period, speed_lengths, standardised_block
+from segpromp.segmentation.features import dominant_period, fundamental_period, reliability, speed_lengths, standardised_block
 from segpromp.segmentation.metrics import adjusted_rand, covering
 from segpromp.segmentation.spectral import spectral_state_labels
 
@@ -1071,21 +1074,21 @@ def _speed_scales(f: dict[str, Any], n_scales: int, edge: bool = False, every_sc
     half the recording) as more columns of the energy block, in its log units (``speed_scales_2``, ``speed_scales_3``):
     a slow move (a reach of many windows) leaves its noise only over more than one window, where an oscillation returns.
     With ``edge``, the speeds over more than one window read edge-preserving (``_edge_log_speed_rows``), with
-    ``every_scale`` the one over one window too. With ``reliable``, each speed weighted by its ``_reliability`` one
+    ``every_scale`` the one over one window too. With ``reliable``, each speed weighted by its ``features.reliability`` one
     of its own lengths apart (two estimates that share no sample), and the block over the root of its columns' squared
     weights: a speed that only carries noise weighs nothing, and the block is the library's."""
     from segpromp.segmentation.deep import _z_scored
 
     x = _z_scored([np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)])
     window, stride = int(f["window"]), int(f["stride"])
-    lengths = [window * 4**k for k in range(n_scales) if window * 4**k <= x[0].shape[0] // 2]
+    lengths = speed_lengths(window, x[0].shape[0], n_scales)
     rows_of = _edge_log_speed_rows if edge else _log_speed_rows
     speed = np.concatenate([(rows_of if w > window or every_scale else _log_speed_rows)(x, w, stride)[0] for w in lengths], axis=1)
     rows = min(len(speed), len(f["features"]))
     speed = speed[:rows] - speed[:rows].mean(axis=0)
     columns = ENERGY_COLUMNS + speed.shape[1]
     if reliable:
-        weights = np.array([_reliability(speed[:, [k]], max(1, round(w / stride)))[0] for k, w in enumerate(lengths)])
+        weights = reliability([speed], [max(1, round(w / stride)) for w in lengths])
         speed, columns = speed * weights, ENERGY_COLUMNS + float(np.sum(weights**2))
     energy = np.concatenate([_energy(f)[:rows] * math.sqrt(ENERGY_COLUMNS), speed], axis=1) / math.sqrt(columns)
     features = np.concatenate([_without_energy(f)[:rows], energy], axis=1)
