@@ -9,7 +9,7 @@ is kept, and each variant below replaces only what turns them into change points
   draw per ``τ = h / 2`` windows, ``log(n / τ)`` per change point, every phase at least one window),
   named by type (``boundaries.regime_paths``);
 * ``nearest_windows``: ``current`` with each window's nearest window (in the clustered features, at least
-  one window away) in the same description length, inside its phase or not, its position coded as
+  one window away) in the same description length, one draw per window, inside its phase or not, its position coded as
   exchangeable or local, whichever is shorter, neighbouring phases kept apart in their names
   (``DeepSegmenter(nearest_windows=True)``; the grating demos fitted at once are scored with it too);
 * ``previous_stage``: the library's stage until 2026-12-23 (``state_path.py``): first the state path of

@@ -161,15 +161,16 @@ def test_a_change_point_costs_its_position() -> None:
 
 
 def _neighbour_code_length(neighbours: np.ndarray, a: int, b: int, tau: float, exclusion: int) -> float:
-    """The module docstring's ``N_r`` of regime ``[a, b)``, written out row by row (the reference)."""
-    n, size = neighbours.size, b - a
+    """The module docstring's ``N_r`` of regime ``[a, b)``, written out row by row (the reference): one draw per
+    ``exclusion`` rows, or per ``tau`` where that is longer."""
+    n, size, draw = neighbours.size, b - a, max(tau, exclusion)
     rows = range(a, b)
     inside = [i for i in rows if a <= neighbours[i] < b]
     exchangeable = len(inside) * math.log(size)
     harmonic = sum(1.0 / d for d in range(1, size + 1))
     local = sum(math.log(2.0) + math.log(harmonic) + math.log(abs(int(neighbours[i]) - i) - exclusion + 1) for i in inside)
     outside = (size - len(inside)) * math.log(max(n - size, 1))
-    return _kt([len(inside) / tau, (size - len(inside)) / tau]) + (min(exchangeable, local) + outside) / tau + math.log(2.0)
+    return _kt([len(inside) / draw, (size - len(inside)) / draw]) + (min(exchangeable, local) + outside) / draw + math.log(2.0)
 
 
 @settings(max_examples=60, deadline=None)

@@ -29,7 +29,8 @@ phase, whose windows are alike wherever they are in it), or *local*, the neighbo
 a log-uniform code (a phase that drifts, whose windows are nearest to windows close in time).
 A boundary thus saves ``log(n / L)`` per window where the windows of a phase resemble each other
 more than the rest, and nothing where a phase only drifts: cutting a drift shortens no lag. All
-of ``N_r`` is counted over ``τ``, as the states.
+of ``N_r`` is counted one draw per ``exclusion`` windows (at least ``τ``): the windows within one
+exclusion zone share samples, and so do their neighbours, one match seen through overlapping windows.
 
 A run of one state is a phase of its own exactly when coding it apart is shorter than coding it
 among its neighbours; the only other constraint is a shortest phase of ``m`` windows (the
@@ -262,7 +263,8 @@ class _NeighbourCode:
         self.starts_below = np.searchsorted(bounds, low[order], side="right")  # the starts a pair is inside from
         lag = np.abs(neighbours - rows)[order] - exclusion + 1  # 1 .. : lags closer than the exclusion are not possible
         self.lag_code = np.log(np.maximum(lag, 1))
-        self.bounds, self.tau, self.n = bounds, tau, neighbours.size
+        # one draw per exclusion zone: the neighbours of rows whose windows overlap are one match, shifted
+        self.bounds, self.tau, self.n = bounds, max(tau, float(exclusion)), neighbours.size
         self.inside = np.zeros(bounds.size + 1)  # difference arrays over the starts
         self.lags = np.zeros(bounds.size + 1)
         self.added = 0

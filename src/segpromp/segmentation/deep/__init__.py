@@ -143,14 +143,15 @@ class DeepSegmenter(BaseSegmenter):
         Also code each window's nearest window in the clustered rows (among those that share no
         sample with it) in the boundary criterion, inside its phase or not: ClaSP's signal, which
         tells apart phases whose windows pass through the same states in the same shares (a
-        recording of repeated patterns, one shape per segment). Off by default: over
-        ``random_state`` 0-2 it raises TSSB from 0.687 to 0.746 and synthetic_task from 0.930 to
-        0.932, but lowers the paper's trajectories from 0.709 to 0.704, grating from 0.902 to
-        0.886, BasicMotions from 0.888 to 0.878 and synthetic_wide from 0.853 to 0.843 (reach_hold
-        0.687 to 0.688); left out one suite at a time it is chosen on six folds, but its held-out
-        sum is 5.617 against 5.656 off: its gain is TSSB's (``benchmarks/segmentation_boundaries.py
-        --seeds 0 1 2 --variants current nearest_windows``). The 12 grating demos fitted at once get
-        the same phases with it (``--suites grating --grating-joint``). The search is then
+        recording of repeated patterns, one shape per segment), one draw per window (the
+        neighbours of overlapping windows are one match). Off by default: over ``random_state``
+        0-2 it raises TSSB from 0.687 to 0.741, synthetic_task from 0.930 to 0.931 and reach_hold
+        from 0.687 to 0.688, but lowers the paper's trajectories from 0.709 to 0.705, grating from
+        0.902 to 0.888 and BasicMotions from 0.888 to 0.886 (synthetic_wide 0.853 either way); left
+        out one suite at a time it is chosen on six folds, but its held-out sum is 5.637 against
+        5.656 off: its gain is TSSB's (``benchmarks/segmentation_boundaries.py --seeds 0 1 2
+        --variants current nearest_windows --grating-joint``, which also shows that the 12 grating
+        demos fitted at once get the same phases with it). The search is then
         quadratic in the state switches.
     latent_dim : int
         Size of the autoencoder's embedding ``f(x)``.
