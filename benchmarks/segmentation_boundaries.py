@@ -285,7 +285,7 @@ from segmentation import SUITES, load_suite
 import regime_codes
 import state_path
 from segpromp.segmentation import boundaries
-from segpromp.segmentation.deep import _eigengap_scores, cluster_states
+from segpromp.segmentation.deep.states import _eigengap_scores, cluster_states
 from segpromp.segmentation.features import dominant_period, fundamental_period, reliability, speed_lengths, standardised_block
 from segpromp.segmentation.metrics import adjusted_rand, covering
 from segpromp.segmentation.spectral import spectral_state_labels
@@ -1372,7 +1372,7 @@ def _soft_counts(f: dict[str, Any]) -> np.ndarray:
     (the clustering's own landmarks and ``k``) in each state."""
     from sklearn.neighbors import NearestNeighbors
 
-    from segpromp.segmentation.deep import _LANDMARKS
+    from segpromp.segmentation.deep.states import _LANDMARKS
     from segpromp.segmentation.spectral import _default_neighbours, _landmarks
 
     x, z = f["features"], np.asarray(f["labels"], dtype=np.intp)

@@ -386,7 +386,7 @@ def test_segmentation_and_embedding_plots(tmp_path) -> None:
 
 
 def test_state_count_is_the_eigengap_beyond_a_drifts():
-    from segpromp.segmentation.deep import _chain_corrected_eigengap
+    from segpromp.segmentation.deep.states import _chain_corrected_eigengap
 
     chain = np.arange(11.0) ** 2 / 100.0  # λ_k ∝ (k − 1)²: the graph of a drift without states
     stepped = chain * np.where(np.arange(11) >= 4, 1.5, 1.0)  # 4 states: λ_5 on stand out
