@@ -8,7 +8,12 @@ naming by type (``_regime_bounds``, ``_regime_types``) run over other per-row *s
   of the clustering in each state, so that a window between two states counts half in each;
 * ``markov``: each row's transition from the previous row's state, coded per previous state
   (one KT code per row of the transition matrix): a phase is a first-order Markov chain over
-  the states rather than independent draws.
+  the states rather than independent draws;
+* ``subset``: the states themselves, each phase coded as which of the ``K`` states it uses (``log K``
+  for their number ``m``, ``log C(K, m)`` for which) and a KT code over those ``m`` alone: the KT
+  code over all ``K`` pays for every state in every phase, ``(K − 1) / 2 log n`` nats, however few
+  of them a phase holds (a code for sparse distributions over a large alphabet; searched without
+  pruning, as the subset code has no bound of the KT code's form).
 
 And one code over other data than the states, :func:`neighbour_regime_path`: every row also emits
 the time of its nearest row in feature space among those whose windows share no sample with its
@@ -21,9 +26,11 @@ a regime whose symbols are all one is named as that symbol's type to start with,
 
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
+from scipy.special import gammaln
 
 from segpromp.segmentation import boundaries
 
@@ -37,6 +44,16 @@ def kt_code(n_states: int, markov: bool) -> Code:
     return lambda counts: boundaries._kt_code_length(counts.reshape(counts.shape[:-1] + (n_states, n_states))).sum(-1)
 
 
+def subset_code(counts: np.ndarray) -> np.ndarray:
+    """The ``subset`` code length (nats) of state counts ``(..., K)``: which states occur, then KT over those alone."""
+    k = counts.shape[-1]
+    used = counts > 0
+    m = used.sum(-1)
+    kt = gammaln(counts.sum(-1) + m / 2) - gammaln(np.maximum(m, 1) / 2) - np.where(used, gammaln(counts + 0.5) - gammaln(0.5), 0.0).sum(-1)
+    which = math.log(k) + gammaln(k + 1) - gammaln(m + 1) - gammaln(k - m + 1)
+    return np.where(m > 0, kt + which, 0.0)
+
+
 def symbol_rows(states: np.ndarray, n_states: int, kind: str, soft: np.ndarray | None = None) -> np.ndarray:
     """``(n, A)`` per-row symbol distributions of ``kind`` (``soft``: the rows' posteriors, given)."""
     if kind == "soft":
@@ -44,6 +61,8 @@ def symbol_rows(states: np.ndarray, n_states: int, kind: str, soft: np.ndarray |
     if kind == "markov":
         previous = np.r_[states[0], states[:-1]]
         return np.eye(n_states * n_states)[previous * n_states + states]
+    if kind == "subset":
+        return np.eye(n_states)[states]
     raise ValueError(kind)
 
 
@@ -52,11 +71,12 @@ def regime_path(states: np.ndarray, tau: float, min_length: int, kind: str, soft
     states = np.asarray(states, dtype=np.intp)
     n_states = int(states.max()) + 1
     markov = kind == "markov"
-    code = kt_code(n_states, markov)
+    code = subset_code if kind == "subset" else kt_code(n_states, markov)
     rows = symbol_rows(states, n_states, kind, soft)
     beta = boundaries.change_point_cost(states.size, tau, penalty)
     # KT's regret is largest for counts all of one symbol; a Markov code pays it once per previous state
     regret = float(boundaries._kt_code_length(np.eye(1, n_states)[0] * (states.size / tau))) * (n_states if markov else 1)
+    regret = math.inf if kind == "subset" else regret
     starts, stops, cumulative = boundaries._regime_bounds(states, n_states, tau, beta, min_length, rows, code, regret)
     types = boundaries._regime_types((cumulative[stops] - cumulative[starts]) / tau, n_states, code)
     return np.repeat(types, stops - starts)
@@ -79,7 +99,7 @@ def neighbour_regime_path(states: np.ndarray, features: np.ndarray, tau: float, 
     A phase ``[a, b)`` of ``L`` rows codes its states as the library does (KT of their counts over
     ``τ``), and each row's nearest row (``boundaries.nearest_rows``) as: inside the phase or not (a KT code
     of the two counts), then its position, uniform over the phase's ``L`` rows or over the other
-    ``n − L`` (all over ``τ``, as the states). Where a phase's rows resemble each other more than
+    ``n − L`` (all one draw per ``exclusion`` rows, as the library's). Where a phase's rows resemble each other more than
     the rest, their neighbours fall inside and a boundary saves ``log(n / L)`` nats per row: the
     signal that ClaSP tests split by split, here in the same description length as the states.
     The library's exact search (``boundaries._regime_bounds``) with this code (``_ExchangeableCode``).
@@ -90,4 +110,48 @@ def neighbour_regime_path(states: np.ndarray, features: np.ndarray, tau: float, 
     beta = boundaries.change_point_cost(states.size, tau)
     _, stops, _ = boundaries._regime_bounds(states, n_states, tau, beta, min_length, neighbours=nearest, exclusion=exclusion, neighbour_code=_ExchangeableCode)
     # every phase its own name: types of the states' counts would pool the phases that differ only in their neighbours
+    return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))
+
+
+def k_nearest_rows(features: np.ndarray, exclusion: int, k: int) -> np.ndarray | None:
+    """Each row's ``k`` nearest rows (Euclidean, nearest first) among those at least ``exclusion`` rows away, ``(k, n)``; None with too few rows."""
+    from sklearn.neighbors import NearestNeighbors
+
+    n = features.shape[0]
+    if n < 2 * exclusion + k:
+        return None
+    found = NearestNeighbors(n_neighbors=2 * exclusion + k).fit(features).kneighbors(features, return_distance=False)
+    far = np.abs(found - np.arange(n)[:, None]) >= exclusion
+    # the first k far ones of each row, in order of distance (every row has at least k)
+    order = np.argsort(~far, axis=1, kind="stable")[:, :k]
+    return np.take_along_axis(found, order, axis=1).T.astype(np.intp)
+
+
+def several_neighbours_path(states: np.ndarray, features: np.ndarray, tau: float, min_length: int, exclusion: int, k: int) -> np.ndarray:
+    """One recording's phases of least description length of its states and its rows' ``k`` nearest rows, each phase its own label.
+
+    Each of the ``k`` neighbour streams is the library's neighbour code (``boundaries._NeighbourCode``:
+    inside the phase or not, then exchangeable or local) at a ``k``-th of its weight: the ``k`` neighbours
+    of a row are one draw among them, as ClaSP's ``k``-NN vote is one label per row.
+    """
+    states = np.asarray(states, dtype=np.intp)
+    n_states = int(states.max()) + 1
+    streams = k_nearest_rows(features, exclusion, k)
+    beta = boundaries.change_point_cost(states.size, tau)
+    if streams is None:
+        _, stops, _ = boundaries._regime_bounds(states, n_states, tau, beta, min_length)
+        return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))
+
+    class Several:
+        def __init__(self, _: np.ndarray, bounds: np.ndarray, tau: float, exclusion: int) -> None:
+            self.parts = [boundaries._NeighbourCode(v, bounds, k * max(tau, float(exclusion)), exclusion) for v in streams]
+
+        def advance(self, j: int) -> None:
+            for part in self.parts:
+                part.advance(j)
+
+        def cost(self, starts: np.ndarray, j: int) -> np.ndarray:
+            return sum(part.cost(starts, j) for part in self.parts)
+
+    _, stops, _ = boundaries._regime_bounds(states, n_states, tau, beta, min_length, neighbours=streams[0], exclusion=exclusion, neighbour_code=Several)  # type: ignore[arg-type]
     return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))

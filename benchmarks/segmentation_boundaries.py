@@ -182,13 +182,18 @@ is kept, and each variant below replaces only what turns them into change points
   number of states can reach with these features and this path (the Markdown adds the covering of each
   suite with one number of states for all its recordings). The JSON's ``state_counts`` lists,
   per suite and recording, the library's number of states next to this best one, and the
-  spectrum's ``λ_1 .. λ_3`` that the eigengap read.
+  spectrum's ``λ_1 .. λ_3`` that the eigengap read; ``best_state_count_nearest``: the same with the
+  nearest windows in the path (``nearest_windows``), the bound of the two together;
 
 * ``soft_counts``: ``current`` with each window counted as its kNN posterior over the states (the
   share of its ``k`` nearest landmarks of the clustering in each) instead of its one state
   (``regime_codes.py``);
 * ``markov_regimes``: ``current`` with every phase a first-order Markov chain over the states (one KT
   code per previous state) instead of independent draws (``regime_codes.py``);
+* ``subset_regimes``: ``current`` with every phase coded as which states it uses and a KT code over
+  those alone, instead of a KT code over all of them (``regime_codes.py``: many states, few in a phase);
+* ``nearest_windows_k3``: ``nearest_windows`` with each window's three nearest windows, each a third of
+  a draw, every phase its own name (``regime_codes.several_neighbours_path``; ClaSP votes over three);
 * ``neighbour_code``, ``neighbour_code_2h``: ``current`` with a second stream in the same description
   length: every window's nearest window in feature space among those that share no sample with it
   (``h`` rows away or more; ``2 h`` for ``neighbour_code_2h``), coded as inside its phase or not and then
@@ -295,8 +300,8 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "speed_scales_2", "speed_scales_3", "speed_scales_2_edge", "speed_scales_3_edge", "speed_scales_3_edges", "speed_scales_3_edges_reliable", "speed_scales_all_edge", "without_speeds", "with_level", "robust_background_window", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_shapes", "speed_block", "raw_line_test", "raw_likelihood_test",
-            "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count")
+            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "subset_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_windows_k3", "nearest_shapes", "speed_block", "raw_line_test", "raw_likelihood_test",
+            "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count", "best_state_count_nearest")
 STATE_COUNTS = range(1, 11)
 
 
@@ -733,14 +738,16 @@ def _graph_scan(f: dict[str, Any], seeded: bool, k: int = 5, alpha: float = 0.01
     return path
 
 
-def _state_count_path(f: dict[str, Any], n_states: int) -> np.ndarray:
-    """The current path over the eq. (2) clustering into ``n_states`` states (kept in ``f``: several variants read it)."""
-    cache = f.setdefault("path_by_count", {})
-    if n_states not in cache:
+def _state_count_path(f: dict[str, Any], n_states: int, nearest: bool = False) -> np.ndarray:
+    """The current path (``nearest``: with the nearest windows) over the eq. (2) clustering into ``n_states``
+    states (both kept in ``f``: several variants read them)."""
+    labels_by_count, cache = f.setdefault("labels_by_count", {}), f.setdefault("path_by_count", {})
+    if n_states not in labels_by_count:
         x = f["features"]
-        labels = np.zeros(len(x), dtype=np.intp) if n_states == 1 else cluster_states(x, n_states, 0)[0]
-        cache[n_states] = _path(f, labels)
-    return cache[n_states]
+        labels_by_count[n_states] = np.zeros(len(x), dtype=np.intp) if n_states == 1 else cluster_states(x, n_states, 0)[0]
+    if (n_states, nearest) not in cache:
+        cache[n_states, nearest] = _path(f, labels_by_count[n_states], nearest=nearest)
+    return cache[n_states, nearest]
 
 
 def _gaussian_states(f: dict[str, Any], path: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, float]:
@@ -1432,6 +1439,10 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return regime_codes.neighbour_regime_path(f["labels"], f["features"], 0.5 * f["horizon"], _min_run(f), exclusion)
     if name == "markov_regimes":
         return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "markov")
+    if name == "subset_regimes":
+        return regime_codes.regime_path(f["labels"], 0.5 * f["horizon"], _min_run(f), "subset")
+    if name == "nearest_windows_k3":
+        return regime_codes.several_neighbours_path(f["labels"], f["features"], 0.5 * f["horizon"], _min_run(f), int(f["horizon"]), 3)
     if name in ("relative_eigengap", "chain_corrected_eigengap", "power_law_eigengap"):
         exponent = {"relative_eigengap": 0.0, "chain_corrected_eigengap": 2.0, "power_law_eigengap": None}[name]
         return _state_count_path(f, _relative_eigengap(f, exponent))
@@ -1626,7 +1637,7 @@ def _found(variant: str, fits: list[dict[str, Any]], suite: str, name: str, trut
 
 REGIME_TAUS = ("current", "regimes_tau_min_run", "regimes_tau_2h", "regimes_tau_runs")
 #: the variants that read the truth: bounds, never candidates for a default
-READS_TRUTH = ("localisation_bound", "true_state_count", "best_state_count")
+READS_TRUTH = ("localisation_bound", "true_state_count", "best_state_count", "best_state_count_nearest")
 
 
 def _leave_one_suite_out(results: dict[str, Any], candidates: tuple[str, ...]) -> dict[str, Any]:
@@ -1688,12 +1699,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 for g in read:
                     g["recording"] = x
                 f = read[0]
-                if variant == "best_state_count":
-                    candidates = [_steps(f, _state_count_path(f, k)) for k in STATE_COUNTS]
+                if variant in ("best_state_count", "best_state_count_nearest"):
+                    candidates = [_steps(f, _state_count_path(f, k, nearest=variant.endswith("nearest"))) for k in STATE_COUNTS]
                     coverings = [covering(truth, c, x.shape[0]) for c in candidates]
                     best = int(np.argmax(coverings))
                     found = candidates[best]
-                    if seed == args.seeds[0]:
+                    if seed == args.seeds[0] and variant == "best_state_count":
                         counts = state_counts.setdefault(suite, {"library": [], "best": [], "lambda_1_to_3": [], "covering_by_count": []})
                         counts["covering_by_count"].append([round(float(c), 4) for c in coverings])
                         counts["library"].append(int(np.max(f["labels"])) + 1)
