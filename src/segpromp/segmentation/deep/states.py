@@ -3,7 +3,7 @@
 The rows (GRU states, raw descriptors, energy) are clustered by
 :func:`~segpromp.segmentation.spectral.spectral_state_labels` on a kNN graph of at most
 ``_LANDMARKS`` windows; the number of states is where the relative eigengap of the normalised
-Laplacian most exceeds the one of a drift without states (:func:`_chain_corrected_eigengap`).
+Laplacian most exceeds the one of a drift without states (``_chain_corrected_eigengap``).
 """
 
 from __future__ import annotations
