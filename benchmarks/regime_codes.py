@@ -155,3 +155,61 @@ def several_neighbours_path(states: np.ndarray, features: np.ndarray, tau: float
 
     _, stops, _ = boundaries._regime_bounds(states, n_states, tau, beta, min_length, neighbours=streams[0], exclusion=exclusion, neighbour_code=Several)  # type: ignore[arg-type]
     return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))
+
+
+def recurring_neighbours_path(states: np.ndarray, neighbours: np.ndarray, tau: float, min_length: int, exclusion: int) -> np.ndarray:
+    """One recording's phases of least description length of its states and its rows' nearest rows, each phase its own label,
+    a neighbour outside the phase that shares its row's state coded among that state's windows outside the phase.
+
+    The library's neighbour code (``boundaries._NeighbourCode``) codes a row's neighbour as inside its phase
+    (exchangeable or local) or, outside, uniformly over the other ``n − L`` rows. A phase that recurs (two
+    oscillations of one kind either side of a short reach) then has its windows nearest to the other
+    occurrence's, which only a phase holding both, and the reach between them, codes as inside. Here an
+    outside neighbour with its row's state is coded as such (a third flag), uniformly over the rows of
+    that state outside the phase: a recurrence of the same kind costs little wherever it is, and what a
+    boundary saves is still that the rows of a phase are nearest to each other. The rows' neighbours must
+    come from another representation than the one the states were clustered on: there nearly every
+    neighbour shares its row's state, a neighbour outside its phase costs little wherever the phase ends,
+    and the code cuts far more (``segmentation_boundaries.py``, variant ``nearest_windows_recurring``).
+    """
+    states = np.asarray(states, dtype=np.intp)
+    n_states = int(states.max()) + 1
+    rows = np.arange(states.size)
+    same = states == states[neighbours]
+    one_hot = np.eye(n_states)[states]
+    state_count = np.concatenate([np.zeros((1, n_states)), np.cumsum(one_hot, axis=0)])
+    same_count = np.concatenate([np.zeros((1, n_states)), np.cumsum(one_hot * same[:, None], axis=0)])
+
+    class Recurring(boundaries._NeighbourCode):
+        def __init__(self, neighbours: np.ndarray, bounds: np.ndarray, tau: float, exclusion: int) -> None:
+            super().__init__(neighbours, bounds, tau, exclusion)
+            order = np.argsort(np.maximum(rows, neighbours), kind="stable")
+            self.same_state = np.where(same, states, -1)[order]  # each pair's shared state, -1 where none
+            self.inside_same = np.zeros((bounds.size + 1, n_states))  # difference arrays over the starts, per state
+            self.added_same = 0
+
+        def advance(self, j: int) -> None:
+            end = int(np.searchsorted(self.high, self.bounds[j], side="left"))
+            shared, below = self.same_state[self.added_same : end], self.starts_below[self.added_same : end]
+            keep = shared >= 0
+            np.add.at(self.inside_same, (below[keep], shared[keep]), -1.0)
+            np.add.at(self.inside_same[0], shared[keep], 1.0)
+            self.added_same = end
+            super().advance(j)
+
+        def cost(self, starts: np.ndarray, j: int) -> np.ndarray:
+            a, b = self.bounds[starts], self.bounds[j]
+            size = (b - a).astype(np.float64)
+            inside = np.cumsum(self.inside)[starts]
+            outside_same_by_state = same_count[b] - same_count[a] - np.cumsum(self.inside_same, axis=0)[starts]
+            outside_same = outside_same_by_state.sum(axis=1)
+            other = size - inside - outside_same
+            exchangeable = inside * np.log(size)
+            local = inside * (math.log(2.0) + np.log(self.harmonic[size.astype(np.intp)])) + np.cumsum(self.lags)[starts]
+            recurring = (outside_same_by_state * np.log(np.maximum(state_count[-1] - (state_count[b] - state_count[a]), 1.0))).sum(axis=1)
+            flags = boundaries._kt_code_length(np.stack([inside, outside_same, other], axis=-1) / self.tau)
+            return flags + (np.minimum(exchangeable, local) + recurring + other * np.log(np.maximum(self.n - size, 1.0))) / self.tau + math.log(2.0)
+
+    beta = boundaries.change_point_cost(states.size, tau)
+    _, stops, _ = boundaries._regime_bounds(states, n_states, tau, beta, min_length, neighbours=neighbours, exclusion=exclusion, neighbour_code=Recurring)
+    return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))

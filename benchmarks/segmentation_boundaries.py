@@ -196,7 +196,12 @@ is kept, and each variant below replaces only what turns them into change points
   a draw, every phase its own name (``regime_codes.several_neighbours_path``; ClaSP votes over three);
 * ``nearest_subsequences``: ``nearest_windows`` with each window's nearest window found among the raw
   subsequences around the window centres, of the width ClaSP's SuSS chooses, each channel z-normalised
-  within its subsequence (ClaSP's distance), the overlapping ones left out;
+  within its subsequence (ClaSP's distance), the overlapping ones left out; ``nearest_subsequences_recurring``:
+  the same neighbours, a neighbour outside its row's phase that shares the row's state coded among that
+  state's windows outside the phase (a phase that recurs is not merged with what lies between its
+  occurrences), every phase its own name (``regime_codes.recurring_neighbours_path``); ``nearest_windows_recurring``:
+  that code with the clustered rows' own nearest windows (``nearest_windows``' neighbours), which mostly share
+  their row's state;
 * ``neighbour_code``, ``neighbour_code_2h``: ``current`` with a second stream in the same description
   length: every window's nearest window in feature space among those that share no sample with it
   (``h`` rows away or more; ``2 h`` for ``neighbour_code_2h``), coded as inside its phase or not and then
@@ -303,7 +308,7 @@ VARIANTS = ("current", "path_only", "relative_eigengap", "chain_corrected_eigeng
             "learned_only", "embedding_only", "embedding_and_descriptors", "regimes_tau_2h",
             "regimes_tau_min_run", "regimes_tau_runs", "mdl_state_count_pca90", "graph_scan", "graph_scan_seeded", "graph_scan_lag_null", "states_exclusion_2h", "states_exclusion_2h_no_chain", "states_local_scaling", "states_parallel_analysis",
             "feature_period", "descriptors_one_window", "descriptors_fundamental", "log_amplitudes", "log_amplitudes_first_difference", "log_amplitudes_median", "log_amplitudes_centred", "linear_amplitudes", "log_energy", "log_energy_speed", "log_energy_nearest", "log_energy_median", "log_energy_median_units", "without_energy", "log_spread", "log_spread_median", "log_energy_reliable", "all_reliable", "energy_speed", "speed_scales_2", "speed_scales_3", "speed_scales_2_edge", "speed_scales_3_edge", "speed_scales_3_edges", "speed_scales_3_edges_reliable", "speed_scales_all_edge", "without_speeds", "with_level", "robust_background_window", "reclustered", "no_temporal_edges", "step_or_ramp_merge", "recurring_states", "view_agreement",
-            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "subset_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_windows_k3", "nearest_shapes", "nearest_subsequences", "speed_block", "raw_line_test", "raw_likelihood_test",
+            "dominant_window", "fundamental_window", "fundamental_stretch4_window", "fundamental_stretch16_window", "fundamental_line_window", "level_free", "aligned_windows", "soft_counts", "markov_regimes", "subset_regimes", "neighbour_code", "neighbour_code_2h", "nearest_windows", "nearest_windows_k3", "nearest_shapes", "nearest_subsequences", "nearest_subsequences_recurring", "nearest_windows_recurring", "speed_block", "raw_line_test", "raw_likelihood_test",
             "epochs_60", "regime_mixture", "majority_named", "previous_stage", "seed_medoid", "gaussian_placement", "line_placement", "localisation_bound", "true_state_count", "best_state_count", "best_state_count_nearest")
 STATE_COUNTS = range(1, 11)
 
@@ -579,9 +584,10 @@ def _subsequences(x: np.ndarray, width: int, centres: np.ndarray) -> np.ndarray:
     return ((rows - rows.mean(axis=1, keepdims=True)) / np.where(std > 1e-9, std, 1.0)).reshape(len(starts), -1)
 
 
-def _nearest_subsequences_path(f: dict[str, Any]) -> np.ndarray:
+def _nearest_subsequences_path(f: dict[str, Any], recurring: bool = False) -> np.ndarray:
     """``nearest_windows`` with each window's nearest window found among z-normalised raw subsequences of the
-    width SuSS chooses (ClaSP's own representation), those overlapping it (within ``max(h, width / s)`` rows) left out."""
+    width SuSS chooses (ClaSP's own representation), those overlapping it (within ``max(h, width / s)`` rows) left out
+    (``recurring``: with ``regime_codes.recurring_neighbours_path``'s code, every phase its own name)."""
     x = np.asarray(f["recording"], dtype=np.float64).reshape(len(f["recording"]), -1)
     stride, horizon = int(f["stride"]), int(f["horizon"])
     width = min(_suss(x), len(x) // 3)
@@ -589,6 +595,8 @@ def _nearest_subsequences_path(f: dict[str, Any]) -> np.ndarray:
     exclusion = max(horizon, math.ceil(width / stride))
     neighbours = boundaries.nearest_rows(rows, exclusion)
     labels = np.asarray(f["labels"], dtype=np.intp)
+    if recurring and neighbours is not None:
+        return regime_codes.recurring_neighbours_path(labels, neighbours, 0.5 * f["horizon"], _min_run(f), exclusion)
     return boundaries.regime_paths([labels], 0.5 * f["horizon"], 1.0, _min_run(f), [neighbours], exclusion)[0]
 
 
@@ -1460,8 +1468,13 @@ def _variant(name: str, f: dict[str, Any], n: int) -> np.ndarray:
         return _path(f, f["labels"], nearest=True)
     if name == "nearest_shapes":
         return _path(dict(f, features=_window_shapes(f)), f["labels"], nearest=True)
-    if name == "nearest_subsequences":
-        return _nearest_subsequences_path(f)
+    if name == "nearest_windows_recurring":
+        neighbours = boundaries.nearest_rows(f["features"], int(f["horizon"]))
+        if neighbours is None:
+            return _current_path(f)
+        return regime_codes.recurring_neighbours_path(f["labels"], neighbours, 0.5 * f["horizon"], _min_run(f), int(f["horizon"]))
+    if name in ("nearest_subsequences", "nearest_subsequences_recurring"):
+        return _nearest_subsequences_path(f, recurring=name.endswith("recurring"))
     if name in ("neighbour_code", "neighbour_code_2h"):
         exclusion = _min_run(f) * (2 if name == "neighbour_code_2h" else 1)
         return regime_codes.neighbour_regime_path(f["labels"], f["features"], 0.5 * f["horizon"], _min_run(f), exclusion)
