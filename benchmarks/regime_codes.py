@@ -110,6 +110,11 @@ def neighbour_regime_path(states: np.ndarray, features: np.ndarray, tau: float, 
     beta = boundaries.change_point_cost(states.size, tau)
     _, stops, _ = boundaries._regime_bounds(states, n_states, tau, beta, min_length, neighbours=nearest, exclusion=exclusion, neighbour_code=_ExchangeableCode)
     # every phase its own name: types of the states' counts would pool the phases that differ only in their neighbours
+    return _own_names(stops)
+
+
+def _own_names(stops: np.ndarray) -> np.ndarray:
+    """Every row's phase number, each phase its own label (``stops``: where each phase ends)."""
     return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))
 
 
@@ -140,7 +145,7 @@ def several_neighbours_path(states: np.ndarray, features: np.ndarray, tau: float
     beta = boundaries.change_point_cost(states.size, tau)
     if streams is None:
         _, stops, _ = boundaries._regime_bounds(states, n_states, tau, beta, min_length)
-        return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))
+        return _own_names(stops)
 
     class Several:
         def __init__(self, _: np.ndarray, bounds: np.ndarray, tau: float, exclusion: int) -> None:
@@ -154,7 +159,7 @@ def several_neighbours_path(states: np.ndarray, features: np.ndarray, tau: float
             return sum(part.cost(starts, j) for part in self.parts)
 
     _, stops, _ = boundaries._regime_bounds(states, n_states, tau, beta, min_length, neighbours=streams[0], exclusion=exclusion, neighbour_code=Several)  # type: ignore[arg-type]
-    return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))
+    return _own_names(stops)
 
 
 def recurring_neighbours_path(states: np.ndarray, neighbours: np.ndarray, tau: float, min_length: int, exclusion: int) -> np.ndarray:
@@ -212,4 +217,4 @@ def recurring_neighbours_path(states: np.ndarray, neighbours: np.ndarray, tau: f
 
     beta = boundaries.change_point_cost(states.size, tau)
     _, stops, _ = boundaries._regime_bounds(states, n_states, tau, beta, min_length, neighbours=neighbours, exclusion=exclusion, neighbour_code=Recurring)
-    return np.repeat(np.arange(stops.size), np.diff(np.concatenate([[0], stops])))
+    return _own_names(stops)

@@ -577,7 +577,9 @@ def _window_shapes(f: dict[str, Any]) -> np.ndarray:
 def _subsequences(x: np.ndarray, width: int, centres: np.ndarray) -> np.ndarray:
     """The ``width``-step subsequence around each centre of ``x`` (channels z-scored), each channel z-normalised
     within it (ClaSP's distance): one flattened row per centre."""
-    z = (x - x.mean(axis=0)) / np.where(x.std(axis=0) > 0, x.std(axis=0), 1.0)
+    from segpromp.segmentation.deep import _z_scored
+
+    z = _z_scored([x])[0]
     starts = np.clip(centres - width // 2, 0, len(z) - width)
     rows = np.stack([z[a : a + width] for a in starts])
     std = rows.std(axis=1, keepdims=True)
@@ -594,10 +596,10 @@ def _nearest_subsequences_path(f: dict[str, Any], recurring: bool = False) -> np
     rows = _subsequences(x, width, np.arange(len(f["labels"])) * stride)
     exclusion = max(horizon, math.ceil(width / stride))
     neighbours = boundaries.nearest_rows(rows, exclusion)
-    labels = np.asarray(f["labels"], dtype=np.intp)
+    labels, tau = np.asarray(f["labels"], dtype=np.intp), 0.5 * horizon
     if recurring and neighbours is not None:
-        return regime_codes.recurring_neighbours_path(labels, neighbours, 0.5 * f["horizon"], _min_run(f), exclusion)
-    return boundaries.regime_paths([labels], 0.5 * f["horizon"], 1.0, _min_run(f), [neighbours], exclusion)[0]
+        return regime_codes.recurring_neighbours_path(labels, neighbours, tau, _min_run(f), exclusion)
+    return boundaries.regime_paths([labels], tau, 1.0, _min_run(f), [neighbours], exclusion)[0]
 
 
 def _state_path_of(f: dict[str, Any], labels: np.ndarray, scored_ends: bool = False) -> np.ndarray:
